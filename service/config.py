@@ -1,0 +1,40 @@
+"""One settings object for the whole service (environment variables prefixed ``BCM_``)."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+class Settings(BaseSettings):
+    """Service configuration; every field can be set as ``BCM_<FIELD>``."""
+
+    model_config = SettingsConfigDict(env_prefix="BCM_", extra="ignore")
+
+    database_url: str = Field(
+        default="sqlite:///./data/bearing-cm.db",
+        description="SQLAlchemy URL (SQLite file by default; postgresql+psycopg://... for PG).",
+    )
+    data_dir: Path = Field(
+        default=Path("./data"), description="Directory for the signal blob store and SQLite file."
+    )
+    migrations_dir: Path = Field(
+        default=REPO_ROOT / "migrations", description="Alembic script directory."
+    )
+    log_level: str = Field(default="info", description="uvicorn / service log level.")
+
+    @property
+    def blob_dir(self) -> Path:
+        """Where record samples are stored, one file per record."""
+        return self.data_dir / "blobs"
+
+
+@lru_cache
+def get_settings() -> Settings:
+    """The process-wide settings, read from the environment once."""
+    return Settings()

@@ -1,0 +1,29 @@
+"""The application factory. Nothing runs at import time."""
+
+from __future__ import annotations
+
+from fastapi import FastAPI
+
+from service import __doc__ as service_doc
+from service.config import Settings, get_settings
+from service.db import make_engine
+from service.errors import install_error_handlers
+from service.health.router import router as health_router
+
+API_VERSION = "0.1.0"
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """Build the bearing-cm API for ``settings`` (default: from the environment)."""
+    settings = settings or get_settings()
+    app = FastAPI(
+        title="bearing-cm",
+        version=API_VERSION,
+        description=(service_doc or "").strip()
+        + "\n\nCondition monitoring of rolling-element bearings.",
+    )
+    app.state.settings = settings
+    app.state.engine = make_engine(settings.database_url)
+    install_error_handlers(app)
+    app.include_router(health_router)
+    return app
