@@ -1,0 +1,153 @@
+"""Squared envelope spectrum (SES) of a band, and its averaged form for detection.
+
+``squared_envelope_spectrum`` is the public, full-resolution SES that travels with
+its frequency axis (``EnvelopeSpectrum``). ``averaged_ses`` is the Welch-averaged
+power of the squared envelope used by the evidence search: averaging trades
+resolution for a known noise distribution (a scaled chi-square), which is what
+lets detection thresholds be set from a false-alarm probability.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.fft as sfft
+import scipy.signal as ssig
+
+from model.signal._filterbank import BandEnvelope, band_envelope, record_spectrum
+from model.signal._validate import band as check_band
+from model.signal._validate import positive, signal_1d
+from model.signal.whitening import _prewhiten
+
+
+@dataclass(frozen=True)
+class EnvelopeSpectrum:
+    """Squared envelope spectrum of one band.
+
+    Attributes
+    ----------
+    frequency_hz : ndarray, shape (m,)
+        Cyclic frequency axis, Hz, from 0 up to the band width.
+    amplitude : ndarray, shape (m,)
+        One-sided amplitude of the squared envelope at each frequency, in
+        (signal unit)^2; a squared envelope ``a^2 (1 + cos 2 pi f t)`` gives
+        ``a^2`` at ``f``.
+    band_hz : tuple of float
+        ``(lo, hi)`` of the band that was demodulated, Hz (snapped to FFT bins).
+    fs_hz : float
+        Sampling rate of the record, Hz.
+    """
+
+    frequency_hz: np.ndarray
+    amplitude: np.ndarray
+    band_hz: tuple[float, float]
+    fs_hz: float
+
+    @property
+    def resolution_hz(self) -> float:
+        """Spacing of the frequency axis, Hz."""
+        return float(self.frequency_hz[1] - self.frequency_hz[0])
+
+
+def squared_envelope_spectrum(
+    samples: np.ndarray,
+    *,
+    fs_hz: float,
+    band_hz: tuple[float, float],
+    whiten: bool = False,
+) -> EnvelopeSpectrum:
+    """Squared envelope spectrum of ``samples`` demodulated in ``band_hz``.
+
+    Parameters
+    ----------
+    samples : ndarray, shape (n,)
+        Record (e.g. acceleration), time on the last axis, n >= 16.
+    fs_hz : float
+        Sampling rate, Hz, > 0.
+    band_hz : (float, float)
+        Demodulation band ``(lo, hi)``, Hz, ``0 <= lo < hi <= fs_hz/2``.
+    whiten : bool
+        Apply cepstral pre-whitening before demodulation.
+
+    Returns
+    -------
+    EnvelopeSpectrum
+        Frequency axis up to the band width, amplitude in (signal unit)^2
+        (dimensionless when ``whiten``).
+
+    Notes
+    -----
+    The band is cut from the record's FFT, brought to base band (complex
+    envelope ``c(t)``), and ``SES(alpha) = 2 |FFT{w (|c|^2 - mean)}| / sum(w)`` (Hann ``w``). The band
+    filter is circular; the record edges (a few band time constants) are
+    discarded so the wrap-around transient does not leak into the spectrum.
+
+    References
+    ----------
+    Randall R.B., Antoni J., "Rolling element bearing diagnostics - A tutorial",
+    MSSP 25 (2011) 485-520.
+    """
+    fs = positive("fs_hz", fs_hz)
+    x = signal_1d("samples", samples)
+    lo_hi = check_band("band_hz", band_hz, fs_hz=fs)
+    if whiten:
+        x = _prewhiten(x)
+    env = band_envelope(record_spectrum(x, fs), lo_hi)
+    sq = np.abs(env.envelope) ** 2
+    sq = sq - sq.mean()
+    # Hann window (coherent gain corrected) and 2x zero padding: a line between
+    # bins loses at most ~0.1 dB instead of 3.9 dB with a bare FFT.
+    w = np.hanning(sq.size)
+    n_fft = sfft.next_fast_len(2 * sq.size, real=True)
+    amp = np.abs(sfft.rfft(sq * w, n=n_fft)) * (2.0 / w.sum())
+    freq = np.arange(amp.size) * (env.fs_hz / n_fft)
+    keep = freq <= (env.band_hz[1] - env.band_hz[0])
+    return EnvelopeSpectrum(
+        frequency_hz=freq[keep], amplitude=amp[keep], band_hz=env.band_hz, fs_hz=fs
+    )
+
+
+@dataclass(frozen=True)
+class AveragedSES:
+    """Welch-averaged power of a squared envelope, with its noise degrees of freedom.
+
+    ``power`` at a frequency holding only noise is approximately
+    ``mean * chi2(dof) / dof``.
+    """
+
+    frequency_hz: np.ndarray  # shape (m,)
+    power: np.ndarray  # shape (m,), (signal unit)^4 per bin
+    dof: float
+    band_hz: tuple[float, float]
+
+    @property
+    def resolution_hz(self) -> float:
+        return float(self.frequency_hz[1] - self.frequency_hz[0])
+
+
+# Hann window, 50 % overlap: Welch's equivalent degrees of freedom per segment
+# pair overlap correlation c = 0.167 (Harris 1978; Welch 1967), dof = 2K/(1+2c^2).
+_HANN_OVERLAP_CORR = 0.167
+
+
+def averaged_ses(env: BandEnvelope, *, segment_s: float) -> AveragedSES:
+    """Welch average of the squared envelope of ``env`` over segments of ``segment_s``."""
+    sq = np.abs(env.envelope) ** 2
+    n = sq.size
+    nper = int(min(max(round(segment_s * env.fs_hz), 16), n))
+    nfft = sfft.next_fast_len(nper, real=True)
+    noverlap = nper // 2
+    freq, power = ssig.welch(
+        sq,
+        fs=env.fs_hz,
+        window="hann",
+        nperseg=nper,
+        noverlap=noverlap,
+        nfft=nfft,
+        detrend="constant",
+        scaling="spectrum",
+    )
+    n_seg = max(1 + (n - nper) // (nper - noverlap), 1)
+    dof = 2.0 * n_seg / (1.0 + 2.0 * _HANN_OVERLAP_CORR**2) if n_seg > 1 else 2.0
+    return AveragedSES(frequency_hz=freq, power=power, dof=dof, band_hz=env.band_hz)

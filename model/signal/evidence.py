@@ -1,0 +1,335 @@
+"""Measured evidence: fault-frequency line families in an averaged envelope spectrum.
+
+This module is the contract between the signal analysis and the diagnosis
+(``model.diagnosis.classify``, ``signatures``, ``match``, ``sizing``). Shapes:
+
+``Sideband``
+    ``order`` m (signed int, -M..M, no 0), ``spacing_hz`` (f_r for inner, FTF
+    for ball), ``found_hz``, ``amplitude`` (power in the averaged SES,
+    (signal unit)^4, or dimensionless^2 when the record was whitened),
+    ``snr_db`` over the local noise floor.
+``HarmonicLine``
+    ``harmonic`` k (1..K), ``expected_hz`` = k * f_fault (kinematic, at the
+    refined speed), ``found_hz`` (nearest bin to k * f* of the fitted comb),
+    ``amplitude``, ``snr_db``, ``coincident`` (True when the line sits on a
+    shaft harmonic m * f_r and so was not counted), ``sidebands`` (tuple of
+    ``Sideband``, empty for the outer race).
+``FamilyEvidence``
+    ``family`` in {"outer", "inner", "ball"}, ``fault_hz`` (kinematic
+    fundamental: BPFO, BPFI or 2 x BSF), ``found_fault_hz`` (fitted f*, within
+    the slip tolerance), ``modulation_hz`` (0, f_r, FTF), ``band_hz`` (band of
+    the envelope), ``harmonics`` (tuple of ``HarmonicLine``), ``statistic``
+    (sum of normalised powers of the counted lines), ``n_terms``, ``dof``,
+    ``log10_p`` (log10 of the false-alarm probability, corrected for the search
+    over slip, bands and families; 0 = no evidence, -10 = very strong),
+    ``significant`` (``log10_p <= log10 FALSE_ALARM_PROBABILITY``).
+    Helpers: ``amplitudes()`` shape (K,), ``snr_db()`` shape (K,),
+    ``sideband_amplitudes()`` shape (K, 2M).
+
+Under noise only, each normalised power ``R = P / floor`` of the averaged SES
+follows ``chi2(dof) / dof``; a sum of ``n`` of them follows
+``Gamma(n dof / 2, 2 / dof)``. That is where ``log10_p`` comes from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.ndimage as ndi
+import scipy.stats as sstats
+
+from model.errors import ParameterError
+from model.signal._validate import positive
+from model.signal.envelope import AveragedSES
+
+FAMILIES = ("outer", "inner", "ball")
+
+# A family is "significant" below this false-alarm probability per record and
+# family (after the search correction); a design choice, Neyman-Pearson style.
+FALSE_ALARM_PROBABILITY = 1e-3
+# Slip of the cage relative to kinematics: 1-2 % typical, up to ~5 %
+# (Randall & Antoni 2011; Patil et al. 2010 measured 4.5-5.6 % at light load).
+DEFAULT_SLIP_TOLERANCE = 0.02
+# Bins of the moving median that estimates the local noise floor (odd).
+_FLOOR_BINS = 41
+# Half-width, in bins, of the neighbourhood in which a line is "coincident".
+_COINCIDENCE_BINS = 1.5
+
+
+@dataclass(frozen=True)
+class Sideband:
+    """A modulation sideband at ``k f* + order * spacing_hz``."""
+
+    order: int
+    spacing_hz: float
+    found_hz: float
+    amplitude: float
+    snr_db: float
+
+
+@dataclass(frozen=True)
+class HarmonicLine:
+    """The k-th harmonic of a fault family as found in the averaged SES."""
+
+    harmonic: int
+    expected_hz: float
+    found_hz: float
+    amplitude: float
+    snr_db: float
+    coincident: bool
+    sidebands: tuple[Sideband, ...] = ()
+
+
+@dataclass(frozen=True)
+class FamilyEvidence:
+    """Everything measured about one fault family (see the module docstring)."""
+
+    family: str
+    fault_hz: float
+    found_fault_hz: float
+    modulation_hz: float
+    band_hz: tuple[float, float]
+    harmonics: tuple[HarmonicLine, ...]
+    statistic: float
+    n_terms: int
+    dof: float
+    log10_p: float
+    significant: bool
+
+    def amplitudes(self) -> np.ndarray:
+        """Line powers at k = 1..K, shape (K,)."""
+        return np.array([h.amplitude for h in self.harmonics])
+
+    def snr_db(self) -> np.ndarray:
+        """Line SNRs at k = 1..K, dB, shape (K,)."""
+        return np.array([h.snr_db for h in self.harmonics])
+
+    def sideband_amplitudes(self) -> np.ndarray:
+        """Sideband powers, shape (K, 2M), orders -M..-1, 1..M; (K, 0) if none."""
+        return np.array(
+            [[s.amplitude for s in h.sidebands] for h in self.harmonics], dtype=float
+        ).reshape(len(self.harmonics), -1)
+
+
+@dataclass(frozen=True)
+class NormalisedSES:
+    """An averaged SES divided by its local noise floor (mean 1 under noise)."""
+
+    frequency_hz: np.ndarray
+    power: np.ndarray
+    ratio: np.ndarray
+    dof: float
+    band_hz: tuple[float, float]
+
+    @property
+    def resolution_hz(self) -> float:
+        return float(self.frequency_hz[1] - self.frequency_hz[0])
+
+
+def normalise_ses(ses: AveragedSES, *, max_frequency_hz: float) -> NormalisedSES:
+    """Divide ``ses`` by a moving-median estimate of its noise floor.
+
+    Parameters
+    ----------
+    ses : AveragedSES
+        Averaged squared envelope spectrum.
+    max_frequency_hz : float
+        Highest frequency needed, Hz (> 0); the spectrum is cut above it plus
+        half the floor window.
+
+    Returns
+    -------
+    NormalisedSES
+        ``ratio`` follows ``chi2(dof)/dof`` where only noise is present.
+    """
+    f_max = positive("max_frequency_hz", max_frequency_hz)
+    df = ses.resolution_hz
+    n = min(ses.power.size, int(f_max / df) + _FLOOR_BINS + 2)
+    power = ses.power[:n]
+    med = ndi.median_filter(power, size=_FLOOR_BINS, mode="nearest")
+    # Median of chi2(dof)/dof, so that floor estimates the mean.
+    med_to_mean = float(sstats.chi2.ppf(0.5, ses.dof) / ses.dof)
+    floor = np.maximum(med / med_to_mean, np.finfo(float).tiny)
+    ratio = power / floor
+    # The DC region holds the envelope's mean leakage, not evidence.
+    ratio[:2] = 1.0
+    return NormalisedSES(
+        frequency_hz=ses.frequency_hz[:n],
+        power=power,
+        ratio=ratio,
+        dof=ses.dof,
+        band_hz=ses.band_hz,
+    )
+
+
+def search_family(
+    nses: NormalisedSES,
+    *,
+    family: str,
+    fault_hz: float,
+    shaft_speed_hz: float,
+    modulation_hz: float = 0.0,
+    n_harmonics: int = 3,
+    n_sidebands: int = 0,
+    slip_tolerance: float = DEFAULT_SLIP_TOLERANCE,
+    n_searches: int = 1,
+) -> FamilyEvidence:
+    """Fit a harmonic comb (with sidebands) to a normalised SES and score it.
+
+    Parameters
+    ----------
+    nses : NormalisedSES
+        Normalised averaged SES (``normalise_ses``).
+    family : {"outer", "inner", "ball"}
+        Fault family the comb stands for.
+    fault_hz : float
+        Kinematic fault frequency at the refined speed, Hz (> 0).
+    shaft_speed_hz : float
+        Shaft speed f_r, Hz (> 0); lines within 1.5 bins of m * f_r are not
+        counted (a shaft line alone must not make a call).
+    modulation_hz : float
+        Sideband spacing, Hz (f_r inner, FTF ball); >= 0.
+    n_harmonics : int
+        Harmonics k = 1..K in the comb (K >= 1); those beyond the spectrum
+        are dropped.
+    n_sidebands : int
+        Sidebands per side, M >= 0 (ignored when ``modulation_hz`` is 0).
+    slip_tolerance : float
+        Relative search range of the fundamental, in (0, 0.2].
+    n_searches : int
+        Number of other searches (bands) to correct the false-alarm
+        probability for, >= 1.
+
+    Returns
+    -------
+    FamilyEvidence
+        The best comb f* in ``fault_hz * (1 +/- slip_tolerance)``.
+
+    Notes
+    -----
+    ``S(f*) = sum_k [R(k f*) + sum_{m != 0} R(k f* + m f_m)]`` over the counted
+    terms (coincident terms count as their noise mean, 1). Under noise,
+    ``S ~ Gamma(n dof/2, 2/dof)``; ``p = n_grid * n_searches * P(S > s)`` with
+    ``n_grid`` the number of distinct comb positions (Bonferroni).
+    """
+    if family not in FAMILIES:
+        raise ParameterError(f"family must be one of {FAMILIES}, got {family!r}")
+    f0 = positive("fault_hz", fault_hz)
+    fr = positive("shaft_speed_hz", shaft_speed_hz)
+    if not np.isfinite(modulation_hz) or modulation_hz < 0:
+        raise ParameterError(f"modulation_hz must be finite and >= 0, got {modulation_hz!r}")
+    if not isinstance(n_harmonics, (int, np.integer)) or n_harmonics < 1:
+        raise ParameterError(f"n_harmonics must be an integer >= 1, got {n_harmonics!r}")
+    if not isinstance(n_sidebands, (int, np.integer)) or n_sidebands < 0:
+        raise ParameterError(f"n_sidebands must be an integer >= 0, got {n_sidebands!r}")
+    if not 0.0 < slip_tolerance <= 0.2:
+        raise ParameterError(f"slip_tolerance must be in (0, 0.2], got {slip_tolerance!r}")
+    if not isinstance(n_searches, (int, np.integer)) or n_searches < 1:
+        raise ParameterError(f"n_searches must be an integer >= 1, got {n_searches!r}")
+    m_sb = n_sidebands if modulation_hz > 0 else 0
+    df = nses.resolution_hz
+    f_top = nses.frequency_hz[-1] - (_FLOOR_BINS // 2) * df
+    k_max = int(
+        min(n_harmonics, np.floor((f_top - m_sb * modulation_hz) / (f0 * (1 + slip_tolerance))))
+    )
+    if k_max < 1:
+        return _empty(family, f0, modulation_hz, nses)
+    ks = np.arange(1, k_max + 1)
+    orders = np.array([0] + [m for m in range(-m_sb, m_sb + 1) if m != 0])
+    # Terms: every (harmonic, order) pair; shape (T,)
+    term_k = np.repeat(ks, orders.size)
+    term_m = np.tile(orders, k_max)
+    step = df / (2.0 * k_max)
+    grid = np.arange(f0 * (1 - slip_tolerance), f0 * (1 + slip_tolerance) + step, step)
+    freqs = grid[:, None] * term_k[None, :] + term_m[None, :] * modulation_hz
+    idx = np.clip(np.rint(freqs / df).astype(int), 0, nses.ratio.size - 1)
+    ratio = nses.ratio[idx]
+    # Coincident with a shaft harmonic: counted at the noise mean.
+    shaft_dist = np.abs(freqs - np.rint(freqs / fr) * fr)
+    coincident = shaft_dist <= _COINCIDENCE_BINS * df
+    ratio = np.where(coincident, 1.0, ratio)
+    stat = ratio.sum(axis=1)
+    best = int(np.argmax(stat))
+    n_terms = int(term_k.size)
+    shape = n_terms * nses.dof / 2.0
+    scale = 2.0 / nses.dof
+    n_grid = max(round(2 * slip_tolerance * f0 * k_max / df), 1)
+    log_sf = float(sstats.gamma.logsf(stat[best], shape, scale=scale))
+    log10_p = min(0.0, (log_sf + np.log(n_grid * n_searches)) / np.log(10.0))
+    f_star = float(grid[best])
+    lines = _lines(nses, f_star, f0, ks, m_sb, modulation_hz, coincident[best], orders)
+    return FamilyEvidence(
+        family=family,
+        fault_hz=f0,
+        found_fault_hz=f_star,
+        modulation_hz=float(modulation_hz),
+        band_hz=nses.band_hz,
+        harmonics=lines,
+        statistic=float(stat[best]),
+        n_terms=n_terms,
+        dof=nses.dof,
+        log10_p=log10_p,
+        significant=log10_p <= np.log10(FALSE_ALARM_PROBABILITY),
+    )
+
+
+def _lines(
+    nses: NormalisedSES,
+    f_star: float,
+    f0: float,
+    ks: np.ndarray,
+    m_sb: int,
+    mod_hz: float,
+    coincident_row: np.ndarray,
+    orders: np.ndarray,
+) -> tuple[HarmonicLine, ...]:
+    lines = []
+    n_o = orders.size
+    for i, k in enumerate(ks):
+        found, amp, snr = _peak(nses, k * f_star)
+        sbs = tuple(
+            Sideband(int(m), mod_hz, *_peak(nses, k * f_star + m * mod_hz)) for m in orders[1:]
+        )
+        lines.append(
+            HarmonicLine(
+                harmonic=int(k),
+                expected_hz=float(k * f0),
+                found_hz=found,
+                amplitude=amp,
+                snr_db=snr,
+                coincident=bool(coincident_row[i * n_o]),
+                sidebands=tuple(sorted(sbs, key=lambda s: s.order)),
+            )
+        )
+    del m_sb
+    return tuple(lines)
+
+
+def _peak(nses: NormalisedSES, f_hz: float) -> tuple[float, float, float]:
+    """Largest bin within one bin of ``f_hz``: (found_hz, power, snr_db)."""
+    df = nses.resolution_hz
+    i = int(np.rint(f_hz / df))
+    lo, hi = max(i - 1, 0), min(i + 2, nses.ratio.size)
+    j = lo + int(np.argmax(nses.ratio[lo:hi]))
+    return (
+        float(nses.frequency_hz[j]),
+        float(nses.power[j]),
+        float(10.0 * np.log10(max(nses.ratio[j], 1e-12))),
+    )
+
+
+def _empty(family: str, f0: float, mod: float, nses: NormalisedSES) -> FamilyEvidence:
+    return FamilyEvidence(
+        family=family,
+        fault_hz=f0,
+        found_fault_hz=f0,
+        modulation_hz=float(mod),
+        band_hz=nses.band_hz,
+        harmonics=(),
+        statistic=0.0,
+        n_terms=0,
+        dof=nses.dof,
+        log10_p=0.0,
+        significant=False,
+    )
