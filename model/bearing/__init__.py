@@ -1,0 +1,60 @@
+"""Bearing physics: geometry, kinematics, Hertz contact and the Patil (2010) simulator.
+
+Modules
+-------
+geometry
+    ``BearingGeometry``: ball set, contact angle, clearance, groove conformities and
+    elastic constants, validated field by field.
+catalogue
+    ``CATALOGUE`` of sourced geometries (the paper's 6305, the CWRU 6205/6203, ...) and
+    ``get_bearing``.
+kinematics
+    Fault frequencies FTF, BPFO, BPFI, BSF (and 2 x BSF) in Hz or in shaft orders.
+contact
+    Harris' load-deflection factor K from the elliptic integrals, the Hertz ball forces,
+    the static load distribution and the radial stiffness.
+dynamics
+    The 2-DOF equations of motion with the half-sine defect, as a numpy right-hand side
+    and as the compiled fixed-step RK4 kernel, batched over parameter sets.
+simulate
+    ``Defect``, ``SimulationCase``, ``SimulationResult``; ``simulate_response`` and
+    ``simulate_batch`` (the driver: step size, equilibrium start, transient removal),
+    and ``summarize_simulation`` (the figures the CLI prints).
+"""
+
+from model.bearing.catalogue import CATALOGUE, get_bearing
+from model.bearing.contact import (
+    LoadDistribution,
+    RaceContact,
+    ball_contact_forces,
+    contact_ellipticity,
+    dimensionless_deformation,
+    harris_load_deflection_factor,
+    load_deflection_factor,
+    race_contact,
+    radial_stiffness,
+    series_load_deflection_factor,
+    static_load_distribution,
+)
+from model.bearing.geometry import BearingGeometry
+from model.bearing.kinematics import FaultFrequencies, fault_frequencies, fault_orders
+
+__all__ = [
+    "CATALOGUE",
+    "BearingGeometry",
+    "FaultFrequencies",
+    "LoadDistribution",
+    "RaceContact",
+    "ball_contact_forces",
+    "contact_ellipticity",
+    "dimensionless_deformation",
+    "fault_frequencies",
+    "fault_orders",
+    "get_bearing",
+    "harris_load_deflection_factor",
+    "load_deflection_factor",
+    "race_contact",
+    "radial_stiffness",
+    "series_load_deflection_factor",
+    "static_load_distribution",
+]

@@ -1,0 +1,110 @@
+"""The built-in bearing catalogue (``CATALOGUE``) and lookup by name (``get_bearing``).
+
+Entries
+-------
+``6305 (Patil 2010)``
+    The bearing of Patil et al. (2010). Their Table 1 is not in our copy; their stated
+    frequencies fix Z = (BPFO + BPFI) / f_r = 7 and (d/D) cos(alpha) = 0.26 (which also
+    gives their cage speed of 46.5 rad/s at 1200 rpm). We take alpha = 0 and the pitch
+    diameter D = 44.0 mm (the mean of bore 25 mm and outside diameter 62 mm is 43.5 mm;
+    a 6305's ball set sits a little outside that mean), so d = 0.26 D = 11.44 mm, close to
+    the 11.5 mm (29/64 in) balls a 6305 usually carries. The entry carries the paper's
+    K = 8.37536e9 N/m^1.5 so that simulations reproduce the paper; Harris' method on this
+    geometry with the default conformities (0.52) gives a K 1.33 times larger
+    (see :mod:`model.bearing.contact`), a difference that the unknown groove radii of the
+    paper account for.
+``6205-2RS JEM SKF``, ``6203-2RS JEM SKF``
+    The drive-end and fan-end bearings of the Case Western Reserve University bearing
+    data centre (shared/data/cwru/bearings.csv, from the CWRU bearing-information page).
+``ZA-2115 Rexnord``
+    The double-row bearing of the IMS/NASA run-to-failure data set (Qiu, Lee, Lin, Yu,
+    J. Sound Vib. 289 (2006) 1066-1090): 16 rolling elements per row, d = 0.331 in,
+    D = 2.815 in, contact angle 15.17 deg. Its rolling elements are rollers, so only its
+    kinematics are meaningful; the ball contact model does not describe it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from types import MappingProxyType
+
+from model.bearing.geometry import BearingGeometry
+from model.errors import ParameterError
+
+_MM = 1e-3
+_INCH = 25.4e-3
+
+# The paper's stated load-deflection factor of its 6305 (Patil et al. 2010, section 2).
+PATIL_2010_LOAD_DEFLECTION_FACTOR_N_M15 = 8.37536e9
+
+_ENTRIES = (
+    BearingGeometry(
+        name="6305 (Patil 2010)",
+        n_balls=7,
+        ball_diameter_m=0.26 * 44.0 * _MM,
+        pitch_diameter_m=44.0 * _MM,
+        source=(
+            "Patil, Mathew, Rajendrakumar, Desai, Int. J. Mech. Sci. 52 (2010) 1193-1201: "
+            "Z = 7 and (d/D) cos(alpha) = 0.26 from the stated BPFO/BPFI; D = 44.0 mm chosen "
+            "for a 25 x 62 x 17 mm 6305; K as stated in the paper"
+        ),
+        load_deflection_factor_n_m15=PATIL_2010_LOAD_DEFLECTION_FACTOR_N_M15,
+    ),
+    BearingGeometry(
+        name="6205-2RS JEM SKF",
+        n_balls=9,
+        ball_diameter_m=7.94 * _MM,
+        pitch_diameter_m=39.0398 * _MM,
+        source="CWRU bearing data centre, drive-end bearing (bearing-information page)",
+    ),
+    BearingGeometry(
+        name="6203-2RS JEM SKF",
+        n_balls=8,
+        ball_diameter_m=6.7462 * _MM,
+        pitch_diameter_m=28.4988 * _MM,
+        source="CWRU bearing data centre, fan-end bearing (bearing-information page)",
+    ),
+    BearingGeometry(
+        name="ZA-2115 Rexnord",
+        n_balls=16,
+        ball_diameter_m=0.331 * _INCH,
+        pitch_diameter_m=2.815 * _INCH,
+        contact_angle_rad=math.radians(15.17),
+        source=(
+            "IMS/NASA bearing data set; Qiu et al., J. Sound Vib. 289 (2006) 1066-1090 "
+            "(double-row roller bearing: kinematics only)"
+        ),
+    ),
+)
+
+CATALOGUE: Mapping[str, BearingGeometry] = MappingProxyType({g.name: g for g in _ENTRIES})
+
+
+def get_bearing(name: str) -> BearingGeometry:
+    """Look up a catalogue bearing by its name.
+
+    Parameters
+    ----------
+    name : str
+        One of the keys of :data:`CATALOGUE`; matched exactly first, then ignoring case
+        and surrounding blanks.
+
+    Returns
+    -------
+    BearingGeometry
+
+    Raises
+    ------
+    ParameterError
+        If ``name`` is not a string or names no catalogue bearing.
+    """
+    if not isinstance(name, str):
+        raise ParameterError(f"name must be a str, got {name!r}")
+    if name in CATALOGUE:
+        return CATALOGUE[name]
+    wanted = name.strip().casefold()
+    for key, geometry in CATALOGUE.items():
+        if key.casefold() == wanted:
+            return geometry
+    raise ParameterError(f"name {name!r} is not in the catalogue; known: {sorted(CATALOGUE)}")

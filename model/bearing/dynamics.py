@@ -1,0 +1,367 @@
+"""The Patil et al. (2010) 2-DOF equations of motion and their compiled RK4 integrator.
+
+The inner race (with the shaft, one rigid mass M) moves in x and y inside a rigid outer
+race; a constant radial load W acts along +x. Ball i sits at
+theta_i = omega_c t + theta_0 + 2 pi i / Z and presses with K max(delta_i, 0)^(3/2),
+
+    delta_i = x cos(theta_i) + y sin(theta_i) - C_r - g_i(t),
+    M x'' + c x' + sum_i K max(delta_i, 0)^(3/2) cos(theta_i) = W,
+    M y'' + c y' + sum_i K max(delta_i, 0)^(3/2) sin(theta_i) = 0,
+
+where g_i is the dip of a defect under ball i: the half-sine g = h sin(pi psi / phi) for
+0 <= psi < phi, psi being the angle the ball has travelled into a defect of angular
+length phi. For a race defect psi_i = (omega_rel t + 2 pi i / Z + theta_0 - theta_d +
+phi/2) mod 2 pi, with omega_rel = omega_c for the outer race (defect fixed in space) and
+omega_c - omega for the inner race (the defect turns with the shaft); theta_d is the
+angle of the defect's centre at t = 0, 0 = under the load. For a ball defect (not in
+the paper) only ball 0 carries it; the defect spins with the ball at omega_s = 2 pi BSF
+and meets a race twice per spin turn, psi = (omega_s t - theta_d + phi/2) mod pi, so the
+impacts come at 2 BSF and are modulated at the cage rate as ball 0 travels through the
+load zone.
+
+Two forms of the same right-hand side live here: :func:`equations_of_motion`, a plain
+numpy function for reference integrators (``scipy.integrate.solve_ivp``) and tests, and
+the numba kernel behind :func:`integrate_batch`, a fixed-step classical RK4 that runs
+many parameter sets in one call (in parallel over parameter sets).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+import numpy.typing as npt
+
+from model.bearing.contact import ball_contact_forces
+from model.errors import ParameterError, SimulationError
+
+FloatArray = npt.NDArray[np.float64]
+
+DEFECT_NONE = 0
+DEFECT_RACE = 1
+DEFECT_BALL = 2
+
+
+@dataclass(frozen=True)
+class DynamicsParameters:
+    """Every number the equations of motion of one parameter set need, SI.
+
+    Built by :func:`model.bearing.simulate.dynamics_parameters` from a geometry and a
+    :class:`~model.bearing.simulate.SimulationCase`.
+
+    Attributes
+    ----------
+    mass_kg : float
+        Rotor mass M.
+    damping_n_s_per_m : float
+        Viscous damping c.
+    load_n : float
+        Radial load W along +x.
+    load_deflection_factor_n_m15 : float
+        Ball load-deflection factor K, N/m^1.5.
+    clearance_m : float
+        Radial clearance C_r.
+    n_balls : int
+        Z.
+    cage_speed_rad_s : float
+        omega_c.
+    cage_phase_rad : float
+        theta_0, the angle of ball 0 at t = 0.
+    defect_mode : int
+        0 none, 1 race defect (every ball meets it), 2 ball defect (ball 0 only).
+    defect_rate_rad_s : float
+        omega_rel (race) or omega_s (ball), rad/s.
+    defect_phase_rad : float
+        theta_0 - theta_d + phi/2 (race) or -theta_d + phi/2 (ball).
+    defect_width_rad : float
+        phi, the defect's angular length.
+    defect_depth_m : float
+        h, the depth of the dip the ball centre follows.
+    """
+
+    mass_kg: float
+    damping_n_s_per_m: float
+    load_n: float
+    load_deflection_factor_n_m15: float
+    clearance_m: float
+    n_balls: int
+    cage_speed_rad_s: float
+    cage_phase_rad: float = 0.0
+    defect_mode: int = DEFECT_NONE
+    defect_rate_rad_s: float = 0.0
+    defect_phase_rad: float = 0.0
+    defect_width_rad: float = 0.0
+    defect_depth_m: float = 0.0
+
+    def as_row(self) -> FloatArray:
+        """The float fields in the order the compiled kernel reads them."""
+        return np.array(
+            [
+                self.mass_kg,
+                self.damping_n_s_per_m,
+                self.load_n,
+                self.load_deflection_factor_n_m15,
+                self.clearance_m,
+                self.cage_speed_rad_s,
+                self.cage_phase_rad,
+                self.defect_rate_rad_s,
+                self.defect_phase_rad,
+                self.defect_width_rad,
+                self.defect_depth_m,
+            ]
+        )
+
+
+def ball_angles(time_s: float | FloatArray, params: DynamicsParameters) -> FloatArray:
+    """Ball angles theta_i at time(s) t, rad, shape (..., Z)."""
+    offsets = 2.0 * np.pi * np.arange(params.n_balls) / params.n_balls
+    t = np.asarray(time_s, dtype=float)[..., None]
+    return params.cage_speed_rad_s * t + params.cage_phase_rad + offsets
+
+
+def defect_gap(time_s: float | FloatArray, params: DynamicsParameters) -> FloatArray:
+    """The dip g_i(t) under each ball, m, shape (..., Z).
+
+    Parameters
+    ----------
+    time_s : float or array, shape (...)
+        Time in s.
+    params : DynamicsParameters
+
+    Returns
+    -------
+    ndarray, shape (..., Z)
+    """
+    z = params.n_balls
+    t = np.asarray(time_s, dtype=float)[..., None]
+    shape = (*t.shape[:-1], z)
+    if params.defect_mode == DEFECT_NONE or params.defect_width_rad <= 0.0:
+        return np.zeros(shape)
+    base = params.defect_rate_rad_s * t + params.defect_phase_rad
+    if params.defect_mode == DEFECT_RACE:
+        psi = np.mod(base + 2.0 * np.pi * np.arange(z) / z, 2.0 * np.pi)
+        inside = psi < params.defect_width_rad
+    else:
+        psi = np.broadcast_to(np.mod(base, np.pi), shape)
+        inside = (psi < params.defect_width_rad) & (np.arange(z) == 0)
+    dip = params.defect_depth_m * np.sin(np.pi * psi / params.defect_width_rad)
+    return np.where(inside, dip, 0.0)
+
+
+def equations_of_motion(time_s: float, state: FloatArray, params: DynamicsParameters) -> FloatArray:
+    """Time derivative of the state (x, x', y, y'), the numpy reference form.
+
+    Parameters
+    ----------
+    time_s : float
+        t in s.
+    state : ndarray, shape (4,)
+        x (m), x' (m/s), y (m), y' (m/s).
+    params : DynamicsParameters
+
+    Returns
+    -------
+    ndarray, shape (4,)
+        (x', x'', y', y'').
+
+    Notes
+    -----
+    The equations of the module docstring; the signature fits
+    ``scipy.integrate.solve_ivp(fun, ..., args=(params,))``.
+    """
+    x, vx, y, vy = state
+    _, fx, fy = ball_contact_forces(
+        x,
+        y,
+        ball_angles(time_s, params),
+        load_deflection_factor_n_m15=params.load_deflection_factor_n_m15,
+        clearance_m=params.clearance_m,
+        extra_gap_m=defect_gap(time_s, params),
+    )
+    m, c = params.mass_kg, params.damping_n_s_per_m
+    return np.array([vx, (params.load_n - c * vx - fx) / m, vy, (-c * vy - fy) / m])
+
+
+@numba.njit(cache=True, inline="always")
+def _acceleration(t, x, vx, y, vy, p, mode, offsets, cos_off, sin_off):
+    mass, damping, load, k, clearance = p[0], p[1], p[2], p[3], p[4]
+    cage = p[5] * t + p[6]
+    c0 = math.cos(cage)
+    s0 = math.sin(cage)
+    base = p[7] * t + p[8]
+    width, depth = p[9], p[10]
+    fx = 0.0
+    fy = 0.0
+    for j in range(offsets.shape[0]):
+        cj = c0 * cos_off[j] - s0 * sin_off[j]
+        sj = s0 * cos_off[j] + c0 * sin_off[j]
+        delta = x * cj + y * sj - clearance
+        if mode == 1:
+            psi = (base + offsets[j]) % (2.0 * math.pi)
+            if psi < width:
+                delta -= depth * math.sin(math.pi * psi / width)
+        elif mode == 2 and j == 0:
+            psi = base % math.pi
+            if psi < width:
+                delta -= depth * math.sin(math.pi * psi / width)
+        if delta > 0.0:
+            q = k * delta * math.sqrt(delta)
+            fx += q * cj
+            fy += q * sj
+    return (load - damping * vx - fx) / mass, (-damping * vy - fy) / mass
+
+
+@numba.njit(cache=True, inline="always")
+def _slope(t, x, vx, y, vy, kx, kvx, ky, kvy, a, p, mode, offsets, cos_off, sin_off):
+    # The state slope at (x, vx, y, vy) + a * k, for the inner RK4 stages.
+    xs, vxs, ys, vys = x + a * kx, vx + a * kvx, y + a * ky, vy + a * kvy
+    axs, ays = _acceleration(t, xs, vxs, ys, vys, p, mode, offsets, cos_off, sin_off)
+    return vxs, axs, vys, ays
+
+
+@numba.njit(cache=True, parallel=True)
+def _integrate_kernel(params, modes, n_balls, state0, dt, n_sub, n_skip, out):
+    n_cases = params.shape[0]
+    n_out = out.shape[2]
+    for case in numba.prange(n_cases):
+        p = params[case]
+        mode = modes[case]
+        z = n_balls[case]
+        offsets = 2.0 * math.pi * np.arange(z) / z
+        cos_off = np.cos(offsets)
+        sin_off = np.sin(offsets)
+        h = dt[case]
+        x, vx, y, vy = state0[case, 0], state0[case, 1], state0[case, 2], state0[case, 3]
+        step = 0
+        ax, ay = _acceleration(0.0, x, vx, y, vy, p, mode, offsets, cos_off, sin_off)
+        total = n_skip[case] + (n_out - 1) * n_sub[case]
+        sample = 0
+        while True:
+            if step >= n_skip[case] and (step - n_skip[case]) % n_sub[case] == 0:
+                out[case, 0, sample] = x
+                out[case, 1, sample] = y
+                out[case, 2, sample] = ax
+                out[case, 3, sample] = ay
+                sample += 1
+            if step >= total:
+                break
+            t = step * h
+            # Classical RK4; the stage-1 slope is the acceleration already known.
+            k1x, k1vx, k1y, k1vy = vx, ax, vy, ay
+            k2x, k2vx, k2y, k2vy = _slope(
+                t + 0.5 * h,
+                x,
+                vx,
+                y,
+                vy,
+                k1x,
+                k1vx,
+                k1y,
+                k1vy,
+                0.5 * h,
+                p,
+                mode,
+                offsets,
+                cos_off,
+                sin_off,
+            )
+            k3x, k3vx, k3y, k3vy = _slope(
+                t + 0.5 * h,
+                x,
+                vx,
+                y,
+                vy,
+                k2x,
+                k2vx,
+                k2y,
+                k2vy,
+                0.5 * h,
+                p,
+                mode,
+                offsets,
+                cos_off,
+                sin_off,
+            )
+            k4x, k4vx, k4y, k4vy = _slope(
+                t + h, x, vx, y, vy, k3x, k3vx, k3y, k3vy, h, p, mode, offsets, cos_off, sin_off
+            )
+            x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
+            vx += h / 6.0 * (k1vx + 2.0 * k2vx + 2.0 * k3vx + k4vx)
+            y += h / 6.0 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
+            vy += h / 6.0 * (k1vy + 2.0 * k2vy + 2.0 * k3vy + k4vy)
+            step += 1
+            ax, ay = _acceleration(step * h, x, vx, y, vy, p, mode, offsets, cos_off, sin_off)
+
+
+def integrate_batch(
+    params: Sequence[DynamicsParameters],
+    initial_states: npt.ArrayLike,
+    *,
+    time_steps_s: npt.ArrayLike,
+    steps_per_sample: npt.ArrayLike,
+    skip_steps: npt.ArrayLike,
+    n_samples: int,
+) -> FloatArray:
+    """Integrate many parameter sets with fixed-step RK4 in one compiled call.
+
+    Parameters
+    ----------
+    params : sequence of DynamicsParameters, length N
+    initial_states : array_like, shape (N, 4)
+        (x, x', y, y') at t = 0, SI.
+    time_steps_s : array_like, shape (N,)
+        RK4 step h of each set, s, > 0.
+    steps_per_sample : array_like of int, shape (N,)
+        Steps between two output samples, >= 1.
+    skip_steps : array_like of int, shape (N,)
+        Steps before the first output sample (the transient), >= 0.
+    n_samples : int
+        Output samples per set, >= 1.
+
+    Returns
+    -------
+    ndarray, shape (N, 4, n_samples)
+        x (m), y (m), x'' (m/s^2), y'' (m/s^2) at the output instants
+        t_k = h (skip + k steps_per_sample).
+
+    Raises
+    ------
+    ParameterError
+        If the shapes do not match or a step count is out of range.
+    SimulationError
+        If the integration produced non-finite values.
+    """
+    n = len(params)
+    if n == 0 or not all(isinstance(p, DynamicsParameters) for p in params):
+        raise ParameterError(
+            f"params must be a non-empty sequence of DynamicsParameters, got {params!r}"
+        )
+    state0 = np.ascontiguousarray(initial_states, dtype=float)
+    dt = np.ascontiguousarray(time_steps_s, dtype=float)
+    n_sub = np.ascontiguousarray(steps_per_sample, dtype=np.int64)
+    n_skip = np.ascontiguousarray(skip_steps, dtype=np.int64)
+    if state0.shape != (n, 4):
+        raise ParameterError(f"initial_states must have shape ({n}, 4), got {state0.shape}")
+    for name, values in (("time_steps_s", dt), ("steps_per_sample", n_sub), ("skip_steps", n_skip)):
+        if values.shape != (n,):
+            raise ParameterError(f"{name} must have shape ({n},), got {values.shape}")
+    if not np.all(dt > 0) or not np.all(np.isfinite(dt)):
+        raise ParameterError(f"time_steps_s must be finite and > 0, got {dt!r}")
+    if np.any(n_sub < 1) or np.any(n_skip < 0):
+        raise ParameterError(
+            f"steps_per_sample >= 1 and skip_steps >= 0, got {n_sub!r}, {n_skip!r}"
+        )
+    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < 1:
+        raise ParameterError(f"n_samples must be an integer >= 1, got {n_samples!r}")
+    rows = np.ascontiguousarray(np.stack([p.as_row() for p in params]))
+    modes = np.array([p.defect_mode for p in params], dtype=np.int64)
+    n_balls = np.array([p.n_balls for p in params], dtype=np.int64)
+    out = np.empty((n, 4, int(n_samples)))
+    _integrate_kernel(rows, modes, n_balls, state0, dt, n_sub, n_skip, out)
+    if not np.all(np.isfinite(out)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(out), axis=(1, 2)))[0])
+        raise SimulationError(f"integration diverged for parameter set {bad}: {params[bad]!r}")
+    return out
