@@ -18,6 +18,7 @@ def _serve(args: argparse.Namespace) -> int:
 
     settings = get_settings()
     migrate(settings.database_url)
+    _bootstrap(settings.database_url, host=args.host, port=args.port)
     uvicorn.run(
         "service.main:create_app",
         factory=True,
@@ -27,6 +28,27 @@ def _serve(args: argparse.Namespace) -> int:
         log_level=settings.log_level,
     )
     return 0
+
+
+def _bootstrap(url: str, *, host: str, port: int) -> None:
+    """First run on an empty database: a default organization and a write key, printed once."""
+    from service.auth.service import bootstrap
+    from service.db import make_engine
+
+    engine = make_engine(url)
+    try:
+        created = bootstrap(engine)
+    finally:
+        engine.dispose()
+    if created is not None:
+        # stdout only, never a logger: the key exists nowhere else
+        print(
+            f"bearing-cm: first run, created organization {created.organization_name!r} "
+            f"and a write API key (shown once, keep it):\n\n    {created.token}\n\n"
+            f"    curl -H 'Authorization: Bearer {created.token}' "
+            f"http://{host}:{port}/v1/bearings\n",
+            flush=True,
+        )
 
 
 def _migrate(args: argparse.Namespace) -> int:
@@ -64,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Modules that add their own subcommand with ``register(subparsers)``.
-_COMMAND_MODULES: tuple[str, ...] = ()
+_COMMAND_MODULES: tuple[str, ...] = ("service.commands.keys",)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

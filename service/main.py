@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from fastapi import FastAPI
+from fastapi import APIRouter, FastAPI
 
 from service import __doc__ as service_doc
+from service.bearings.router import router as bearings_router
 from service.config import Settings, get_settings
 from service.db import make_engine
 from service.errors import install_error_handlers
@@ -26,4 +27,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.engine = make_engine(settings.database_url)
     install_error_handlers(app)
     app.include_router(health_router)
+    app.include_router(_v1_router())
     return app
+
+
+def _v1_router() -> APIRouter:
+    """Every ``/v1`` route; each takes ``ReadPrincipal`` or ``WritePrincipal`` (API key)."""
+    v1 = APIRouter(prefix="/v1")
+    v1.include_router(bearings_router)
+    return v1

@@ -1,0 +1,57 @@
+"""Authentication dependencies: every route but ``/health`` takes one of these.
+
+``ReadPrincipal``: any valid key. ``WritePrincipal``: a key with the write role (a read
+key gets 403). A missing, malformed, unknown or revoked key gets 401 with
+``WWW-Authenticate: Bearer``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import Depends
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+
+from service.auth.service import Principal, authenticate
+from service.deps import SessionDep
+from service.errors import Forbidden, Unauthorized
+
+__all__ = ["Principal", "ReadPrincipal", "WritePrincipal", "get_principal", "require_write"]
+
+_bearer = HTTPBearer(
+    auto_error=False,
+    scheme_name="ApiKey",
+    description="An API key: `Authorization: Bearer bcm_...` (`bearing-cm keys create`).",
+)
+
+_REALM = 'Bearer realm="bearing-cm"'
+
+
+def get_principal(
+    session: SessionDep,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+) -> Principal:
+    """The caller of the request, from its bearer key."""
+    if credentials is None:
+        raise Unauthorized(
+            "missing API key: send 'Authorization: Bearer <key>'",
+            headers={"WWW-Authenticate": _REALM},
+        )
+    principal = authenticate(session, credentials.credentials)
+    if principal is None:
+        raise Unauthorized(
+            "invalid API key (unknown, malformed or revoked)",
+            headers={"WWW-Authenticate": f'{_REALM}, error="invalid_token"'},
+        )
+    return principal
+
+
+def require_write(principal: Annotated[Principal, Depends(get_principal)]) -> Principal:
+    """The caller, who must hold a write key."""
+    if not principal.can_write:
+        raise Forbidden("this API key is read-only; this request needs a write key")
+    return principal
+
+
+ReadPrincipal = Annotated[Principal, Depends(get_principal)]
+WritePrincipal = Annotated[Principal, Depends(require_write)]

@@ -1,0 +1,1 @@
+"""Bearings: the built-in catalogue (read-only) and each organization's own geometries."""

@@ -1,0 +1,55 @@
+"""Request and response bodies of ``/v1/bearings``."""
+
+from __future__ import annotations
+
+import uuid
+from datetime import datetime
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class FaultOrders(BaseModel):
+    """Fault frequencies in shaft orders (multiples of the shaft rotation rate)."""
+
+    ftf: float = Field(description="Fundamental train (cage) frequency / shaft rate.")
+    bpfo: float = Field(description="Ball-pass frequency, outer race / shaft rate.")
+    bpfi: float = Field(description="Ball-pass frequency, inner race / shaft rate.")
+    bsf: float = Field(description="Ball-spin frequency / shaft rate.")
+
+
+class BearingCreate(BaseModel):
+    """An organization's own bearing geometry (kinematics only)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(min_length=1, max_length=200, description="Name, unique in the organization.")
+    n_balls: int = Field(ge=3, le=200, description="Number of rolling elements Z.")
+    ball_diameter_mm: float = Field(gt=0, le=1000, description="Ball diameter d in mm.")
+    pitch_diameter_mm: float = Field(gt=0, le=10_000, description="Pitch diameter D in mm.")
+    contact_angle_deg: float = Field(
+        default=0.0, ge=0, lt=90, description="Nominal contact angle in degrees."
+    )
+    source: str | None = Field(
+        default=None, max_length=2000, description="Where the numbers come from."
+    )
+
+
+class BearingRead(BaseModel):
+    """A bearing: built-in (``id`` null) or the organization's own."""
+
+    id: uuid.UUID | None = Field(description="Id of an organization bearing; null if built-in.")
+    name: str = Field(description="Name (the catalogue key for built-in bearings).")
+    builtin: bool = Field(description="True for the read-only built-in catalogue.")
+    n_balls: int = Field(description="Number of rolling elements Z.")
+    ball_diameter_mm: float = Field(description="Ball diameter d in mm.")
+    pitch_diameter_mm: float = Field(description="Pitch diameter D in mm.")
+    contact_angle_deg: float = Field(description="Nominal contact angle in degrees.")
+    source: str | None = Field(description="Where the numbers come from.")
+    fault_orders: FaultOrders = Field(description="Fault frequencies in shaft orders.")
+    created_at: datetime | None = Field(description="When it was defined; null if built-in.")
+
+
+class BearingList(BaseModel):
+    """Built-in bearings first, then the organization's, by name."""
+
+    items: list[BearingRead] = Field(description="The bearings.")

@@ -1,0 +1,168 @@
+"""Bearings: look-up by name or id across catalogue and organization, creation, and the
+conversion to ``model.bearing.BearingGeometry`` that records and diagnoses use."""
+
+from __future__ import annotations
+
+import math
+import uuid
+from dataclasses import dataclass
+
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from model.bearing import CATALOGUE, BearingGeometry, fault_orders, get_bearing
+from model.errors import ParameterError
+from service.bearings import repository
+from service.bearings.schemas import BearingCreate, BearingRead, FaultOrders
+from service.errors import Conflict, NotFound, Unprocessable
+from service.orm.bearings import Bearing
+
+_MM = 1e-3
+
+
+@dataclass(frozen=True)
+class ResolvedBearing:
+    """A bearing a point or record refers to: its name, its row id (None if built-in)
+    and its geometry in SI units."""
+
+    name: str
+    bearing_id: uuid.UUID | None
+    geometry: BearingGeometry
+
+
+def geometry_of(row: Bearing) -> BearingGeometry:
+    """The model geometry of an organization's bearing row."""
+    return BearingGeometry(
+        name=row.name,
+        n_balls=row.n_balls,
+        ball_diameter_m=row.ball_diameter_mm * _MM,
+        pitch_diameter_m=row.pitch_diameter_mm * _MM,
+        contact_angle_rad=math.radians(row.contact_angle_deg),
+        source=row.source or "",
+    )
+
+
+def _catalogue_name(ref: str) -> str | None:
+    try:
+        return get_bearing(ref).name
+    except ParameterError:
+        return None
+
+
+def _parse_id(ref: str) -> uuid.UUID | None:
+    try:
+        return uuid.UUID(ref)
+    except ValueError:
+        return None
+
+
+def find_bearing(session: Session, org_id: uuid.UUID, ref: str) -> ResolvedBearing | None:
+    """The bearing ``ref`` names: an organization bearing's id or name, else a catalogue
+    name (exact, then ignoring case)."""
+    bearing_id = _parse_id(ref)
+    row = (
+        repository.get_bearing_by_id(session, org_id, bearing_id)
+        if bearing_id is not None
+        else repository.get_bearing_by_name(session, org_id, ref)
+    )
+    if row is not None:
+        return ResolvedBearing(name=row.name, bearing_id=row.id, geometry=geometry_of(row))
+    name = _catalogue_name(ref)
+    if name is None:
+        return None
+    return ResolvedBearing(name=name, bearing_id=None, geometry=CATALOGUE[name])
+
+
+def resolve_bearing(session: Session, org_id: uuid.UUID, ref: str) -> ResolvedBearing:
+    """Like :func:`find_bearing`, but an unknown bearing is a 422 that lists the choices."""
+    found = find_bearing(session, org_id, ref)
+    if found is None:
+        raise Unprocessable(
+            f"unknown bearing {ref!r}: give a catalogue name ({sorted(CATALOGUE)}) "
+            "or the name or id of one of your bearings (GET /v1/bearings)"
+        )
+    return found
+
+
+def geometry_for(
+    session: Session, org_id: uuid.UUID, *, bearing_id: uuid.UUID | None, bearing_name: str
+) -> BearingGeometry:
+    """The geometry a stored point or record refers to (for the diagnosis)."""
+    if bearing_id is not None:
+        row = repository.get_bearing_by_id(session, org_id, bearing_id)
+        if row is not None:
+            return geometry_of(row)
+    return get_bearing(bearing_name)
+
+
+def _read(
+    geometry: BearingGeometry, *, row: Bearing | None = None, source: str | None = None
+) -> BearingRead:
+    orders = fault_orders(geometry)
+    return BearingRead(
+        id=row.id if row is not None else None,
+        name=geometry.name,
+        builtin=row is None,
+        n_balls=geometry.n_balls,
+        ball_diameter_mm=row.ball_diameter_mm if row else geometry.ball_diameter_m / _MM,
+        pitch_diameter_mm=row.pitch_diameter_mm if row else geometry.pitch_diameter_m / _MM,
+        contact_angle_deg=row.contact_angle_deg
+        if row
+        else math.degrees(geometry.contact_angle_rad),
+        source=source if source is not None else (geometry.source or None),
+        fault_orders=FaultOrders(
+            ftf=orders.ftf_hz, bpfo=orders.bpfo_hz, bpfi=orders.bpfi_hz, bsf=orders.bsf_hz
+        ),
+        created_at=row.created_at if row is not None else None,
+    )
+
+
+def read_resolved(session: Session, org_id: uuid.UUID, resolved: ResolvedBearing) -> BearingRead:
+    if resolved.bearing_id is None:
+        return _read(resolved.geometry)
+    row = repository.get_bearing_by_id(session, org_id, resolved.bearing_id)
+    assert row is not None
+    return _read(resolved.geometry, row=row)
+
+
+def list_bearings(session: Session, org_id: uuid.UUID) -> list[BearingRead]:
+    """The catalogue, then the organization's bearings."""
+    builtin = [_read(geometry) for _, geometry in sorted(CATALOGUE.items())]
+    own = [_read(geometry_of(row), row=row) for row in repository.list_bearings(session, org_id)]
+    return builtin + own
+
+
+def get_bearing_read(session: Session, org_id: uuid.UUID, ref: str) -> BearingRead:
+    found = find_bearing(session, org_id, ref)
+    if found is None:
+        raise NotFound(f"no bearing {ref!r}")
+    return read_resolved(session, org_id, found)
+
+
+def create_bearing(session: Session, org_id: uuid.UUID, payload: BearingCreate) -> BearingRead:
+    """Define an organization bearing; its geometry is checked by the model."""
+    name = payload.name.strip()
+    if _catalogue_name(name) is not None:
+        raise Conflict(f"{name!r} is a built-in catalogue bearing; choose another name")
+    if repository.get_bearing_by_name(session, org_id, name) is not None:
+        raise Conflict(f"your organization already has a bearing named {name!r}")
+    row = Bearing(
+        organization_id=org_id,
+        name=name,
+        n_balls=payload.n_balls,
+        ball_diameter_mm=payload.ball_diameter_mm,
+        pitch_diameter_mm=payload.pitch_diameter_mm,
+        contact_angle_deg=payload.contact_angle_deg,
+        source=payload.source,
+    )
+    try:
+        geometry = geometry_of(row)
+    except ParameterError as exc:
+        raise Unprocessable(f"invalid bearing geometry: {exc}") from exc
+    session.add(row)
+    try:
+        with session.begin_nested():
+            session.flush()
+    except IntegrityError as exc:
+        raise Conflict(f"your organization already has a bearing named {name!r}") from exc
+    return _read(geometry, row=row)

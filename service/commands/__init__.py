@@ -1,0 +1,1 @@
+"""Subcommands of ``bearing-cm`` that register themselves (``register(subparsers)``)."""

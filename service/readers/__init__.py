@@ -1,0 +1,37 @@
+"""Decoders of accelerometer records: bytes or a file into float64 samples.
+
+Modules
+-------
+_base
+    ``DecodedRecord``, the errors (``ReaderError`` and its subclasses ``TooManySamples``
+    and ``UnsupportedFormat``) and the checks every decoder ends with (1-D, non-empty,
+    finite, under ``max_samples``).
+_dispatch
+    ``decode_samples``: picks the decoder from the content type, the file name or the
+    magic number; ``supported_content_types()`` for 415 answers.
+_raw, _npy, _json
+    Raw little-endian float32/float64; ``.npy``/``.npz`` (headers parsed by hand, never
+    ``np.load``, never a pickle); small JSON.
+
+Every failure is a ``ReaderError`` (a ``ValueError``) whose message starts with the format
+and says what is wrong.
+"""
+
+from service.readers._base import DecodedRecord, ReaderError, TooManySamples, UnsupportedFormat
+from service.readers._dispatch import (
+    decode_samples,
+    detect_format,
+    supported_content_types,
+    supported_extensions,
+)
+
+__all__ = [
+    "DecodedRecord",
+    "ReaderError",
+    "TooManySamples",
+    "UnsupportedFormat",
+    "decode_samples",
+    "detect_format",
+    "supported_content_types",
+    "supported_extensions",
+]

@@ -1,0 +1,176 @@
+"""Choose the decoder from the content type, the file name or, failing both, the bytes."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import PurePath
+from typing import Any
+
+from service.readers import _json, _npy, _raw
+from service.readers._base import DecodedRecord, Input, ReaderError, Source, UnsupportedFormat
+
+Decoder = Callable[..., DecodedRecord]
+
+DECODERS: dict[str, Decoder] = {
+    "raw": _raw.decode_raw,
+    "npy": _npy.decode_npy,
+    "npz": _npy.decode_npz,
+    "json": _json.decode_json,
+}
+
+# Content type -> format; the first type listed for a format is its canonical one.
+CONTENT_TYPES: dict[str, str] = {
+    "application/octet-stream": "raw",
+    "application/x-npy": "npy",
+    "application/npy": "npy",
+    "application/x-npz": "npz",
+    "application/npz": "npz",
+    "application/zip": "npz",
+    "application/json": "json",
+}
+
+EXTENSIONS: dict[str, str] = {
+    ".bin": "raw",
+    ".raw": "raw",
+    ".f32": "raw",
+    ".f64": "raw",
+    ".npy": "npy",
+    ".npz": "npz",
+    ".json": "json",
+}
+
+# Types that say nothing about the format: the file name (or the bytes) decide.
+_GENERIC_TYPES = {"", "application/octet-stream", "binary/octet-stream", "application/unknown"}
+
+# Magic numbers at the start of the container formats.
+_MAGIC: tuple[tuple[bytes, int, str], ...] = (
+    (_npy.NPY_MAGIC, 0, "npy"),
+    (_npy.ZIP_MAGIC, 0, "npz"),
+    (_npy.EMPTY_ZIP_MAGIC, 0, "npz"),
+)
+
+
+def supported_content_types() -> tuple[str, ...]:
+    """Every content type ``decode_samples`` accepts (for a 415 answer)."""
+    return tuple(CONTENT_TYPES)
+
+
+def supported_extensions() -> tuple[str, ...]:
+    """Every file-name extension ``decode_samples`` recognises."""
+    return tuple(EXTENSIONS)
+
+
+def _base_type(content_type: str | None) -> str:
+    if content_type is None:
+        return ""
+    return content_type.split(";", 1)[0].strip().lower()
+
+
+def sniff_format(head: bytes) -> str | None:
+    """The container format whose magic number starts ``head``, if any."""
+    for magic, offset, fmt in _MAGIC:
+        if head[offset : offset + len(magic)] == magic:
+            return fmt
+    return None
+
+
+def detect_format(
+    content_type: str | None,
+    filename: str | None,
+    *,
+    dtype: Any = None,
+    head: Callable[[], bytes] | None = None,
+) -> str:
+    """The format named by ``content_type`` or ``filename``.
+
+    A specific content type wins; a generic one (``application/octet-stream`` or none)
+    defers to the file name's extension. ``application/octet-stream`` with an explicit
+    ``dtype`` is always raw samples. Otherwise the magic number of a container decides,
+    and a generic body with none is raw float32.
+    """
+    ctype = _base_type(content_type)
+    if ctype.endswith("+json"):
+        ctype = "application/json"
+    if ctype == "application/octet-stream" and dtype is not None:
+        return "raw"
+    if ctype and ctype not in _GENERIC_TYPES:
+        if ctype in CONTENT_TYPES:
+            return CONTENT_TYPES[ctype]
+        raise UnsupportedFormat(
+            f"unsupported content type {ctype!r}; supported: "
+            + ", ".join(supported_content_types())
+        )
+    if filename:
+        suffix = PurePath(filename).suffix.lower()
+        if suffix in EXTENSIONS:
+            return EXTENSIONS[suffix]
+    sniffed = sniff_format(head()) if head is not None else None
+    if sniffed is not None:
+        return sniffed
+    if ctype in _GENERIC_TYPES and ctype:
+        return "raw"
+    raise UnsupportedFormat(
+        "cannot tell the format: give a content type ("
+        + ", ".join(supported_content_types())
+        + ") or a file name ending in "
+        + ", ".join(supported_extensions())
+    )
+
+
+def decode_samples(
+    source: Source,
+    *,
+    content_type: str | None = None,
+    filename: str | None = None,
+    dtype: Any = None,
+    channel: str | int | None = None,
+    max_samples: int | None = None,
+) -> DecodedRecord:
+    """Decode one accelerometer record.
+
+    Parameters
+    ----------
+    source
+        The record: ``bytes`` (or a buffer), a path (``str`` or ``os.PathLike``: a ``str``
+        is always a path, never content) or a binary file object.
+    content_type
+        The media type (parameters ignored); see ``supported_content_types()``.
+    filename
+        The file name, whose extension names the format when the content type is generic;
+        defaults to the path's name.
+    dtype
+        For raw bodies: ``float32`` (default) or ``float64``, little-endian. Ignored by the
+        self-describing formats.
+    channel
+        Which series to take: an npz array name, a WAV channel index, a CSV column (name or
+        0-based index), a MAT variable name or ``DE``/``FE``/``BA`` (CWRU style).
+    max_samples
+        Refuse records with more samples (``TooManySamples``), checked before the data is
+        read wherever the format declares its size.
+
+    Returns
+    -------
+    DecodedRecord
+        float64 samples (1-D, finite, read-only) with the rate and speed the file gives.
+
+    Raises
+    ------
+    UnsupportedFormat
+        Neither content type nor file name names a supported format.
+    TooManySamples
+        More than ``max_samples`` samples.
+    ReaderError
+        Anything else wrong with the input; the message names the format and the problem.
+    """
+    if max_samples is not None and (isinstance(max_samples, bool) or max_samples < 1):
+        raise ValueError(f"max_samples must be a positive integer, got {max_samples!r}")
+    data = Input.of(source)
+    if filename is None and data.path is not None:
+        filename = data.path.name
+    fmt = detect_format(content_type, filename, dtype=dtype, head=lambda: data.head(1024))
+    try:
+        return DECODERS[fmt](data, dtype=dtype, channel=channel, max_samples=max_samples)
+    except ReaderError:
+        raise
+    except MemoryError:
+        raise ReaderError(f"{fmt}: the record does not fit in memory", source_format=fmt) from None
