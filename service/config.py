@@ -27,6 +27,19 @@ class Settings(BaseSettings):
         default=REPO_ROOT / "migrations", description="Alembic script directory."
     )
     log_level: str = Field(default="info", description="uvicorn / service log level.")
+    # diagnoses, spectra, simulations
+    max_simulation_s: float = Field(
+        default=2.0, gt=0, description="Longest simulated record POST /v1/simulations runs, s."
+    )
+    max_simulation_fs_hz: float = Field(
+        default=100_000.0, gt=0, description="Highest sampling rate of a simulated record, Hz."
+    )
+    max_spectrum_points: int = Field(
+        default=4096,
+        ge=16,
+        description="Most points an envelope spectrum answer holds (peak-preserving decimation).",
+    )
+    max_page_size: int = Field(default=500, ge=1, description="Most items in one listing page.")
 
     @property
     def blob_dir(self) -> Path:

@@ -1,0 +1,74 @@
+"""Diagnoses of records, and the persisted simulator signature libraries."""
+
+from __future__ import annotations
+
+import uuid
+from datetime import datetime
+from typing import Any
+
+from sqlalchemy import JSON, CheckConstraint, Float, ForeignKey, Index, String, Uuid
+from sqlalchemy.orm import Mapped, mapped_column
+
+from service.orm.base import Base
+from service.orm.types import UTCDateTime, new_id, utcnow
+
+
+class Diagnosis(Base):
+    """One run of ``model.diagnosis.diagnose`` on a record; a record may have several
+    (re-runs with another load, without model matching, after an algorithm update).
+
+    ``point_id``, ``asset_id`` and ``measured_at`` are copied from the record (which never
+    changes them) so that listings and trends filter and page on this table alone.
+    """
+
+    __tablename__ = "diagnoses"
+    __table_args__ = (
+        CheckConstraint("confidence >= 0 AND confidence <= 1", name="confidence"),
+        # listing newest measurement first, the latest diagnosis of a record, trends
+        Index("ix_diagnoses_org_measured_at_id", "organization_id", "measured_at", "id"),
+        Index("ix_diagnoses_record_created_at", "record_id", "created_at"),
+        Index("ix_diagnoses_point_measured_at", "point_id", "measured_at"),
+    )
+
+    id: Mapped[uuid.UUID] = mapped_column(Uuid, primary_key=True, default=new_id)
+    record_id: Mapped[uuid.UUID] = mapped_column(ForeignKey("records.id", ondelete="CASCADE"))
+    organization_id: Mapped[uuid.UUID] = mapped_column(
+        ForeignKey("organizations.id", ondelete="CASCADE")
+    )
+    point_id: Mapped[uuid.UUID | None] = mapped_column(ForeignKey("points.id", ondelete="CASCADE"))
+    asset_id: Mapped[uuid.UUID | None] = mapped_column(
+        ForeignKey("assets.id", ondelete="CASCADE"), index=True
+    )
+    measured_at: Mapped[datetime] = mapped_column(UTCDateTime)
+    verdict: Mapped[str] = mapped_column(String(16))
+    confidence: Mapped[float] = mapped_column(Float)
+    size_mm: Mapped[float | None] = mapped_column(Float)
+    size_interval_low_mm: Mapped[float | None] = mapped_column(Float)
+    size_interval_high_mm: Mapped[float | None] = mapped_column(Float)
+    shaft_speed_hz: Mapped[float | None] = mapped_column(Float)
+    band_low_hz: Mapped[float | None] = mapped_column(Float)
+    band_high_hz: Mapped[float | None] = mapped_column(Float)
+    fault_frequencies_hz: Mapped[dict[str, Any]] = mapped_column(JSON)
+    evidence: Mapped[list[dict[str, Any]]] = mapped_column(JSON)
+    signature_match: Mapped[dict[str, Any]] = mapped_column(JSON)
+    # the rest of what the engine reported: speed uncertainty, significance, notes, ...
+    details: Mapped[dict[str, Any]] = mapped_column(JSON)
+    algorithm_version: Mapped[str] = mapped_column(String(64))
+    # the inputs: load_n and where it came from, model_matching, bearing, rpm, fs_hz
+    parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
+class SignatureLibraryEntry(Base):
+    """A simulated signature library (``model.diagnosis.signatures``), kept so that a
+    restart or another replica does not simulate it again. ``key`` is the library key,
+    which already names the signature version, bearing, speed and load bins."""
+
+    __tablename__ = "signature_libraries"
+
+    id: Mapped[uuid.UUID] = mapped_column(Uuid, primary_key=True, default=new_id)
+    key: Mapped[str] = mapped_column(String(512), unique=True)
+    signature_version: Mapped[str] = mapped_column(String(32))
+    algorithm_version: Mapped[str] = mapped_column(String(64))
+    payload: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
