@@ -36,25 +36,57 @@ from model.bearing.contact import (
     series_load_deflection_factor,
     static_load_distribution,
 )
+from model.bearing.dynamics import (
+    DynamicsParameters,
+    defect_gap,
+    equations_of_motion,
+    integrate_batch,
+)
 from model.bearing.geometry import BearingGeometry
 from model.bearing.kinematics import FaultFrequencies, fault_frequencies, fault_orders
+from model.bearing.simulate import (
+    Defect,
+    SimulationCase,
+    SimulationResult,
+    amplitude_spectrum,
+    dynamics_parameters,
+    effective_defect_depth,
+    line_amplitude,
+    simulate_batch,
+    simulate_response,
+    summarize_simulation,
+)
 
 __all__ = [
     "CATALOGUE",
     "BearingGeometry",
+    "Defect",
+    "DynamicsParameters",
     "FaultFrequencies",
     "LoadDistribution",
     "RaceContact",
+    "SimulationCase",
+    "SimulationResult",
+    "amplitude_spectrum",
     "ball_contact_forces",
     "contact_ellipticity",
+    "defect_gap",
     "dimensionless_deformation",
+    "dynamics_parameters",
+    "effective_defect_depth",
+    "equations_of_motion",
     "fault_frequencies",
     "fault_orders",
     "get_bearing",
     "harris_load_deflection_factor",
+    "integrate_batch",
+    "line_amplitude",
     "load_deflection_factor",
     "race_contact",
     "radial_stiffness",
     "series_load_deflection_factor",
+    "simulate_batch",
+    "simulate_response",
     "static_load_distribution",
+    "summarize_simulation",
 ]
