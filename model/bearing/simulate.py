@@ -25,21 +25,33 @@ Decisions
 
 Findings against the paper (6305, 100 N, 1200 rpm, 0.1 mm deep defect, ``finite_ball=False``)
 ------------------------------------------------------------------------------------------
-* Outer-race defect: the acceleration spectrum has lines at BPFO = 51.8 Hz and its
-  harmonics, growing with the defect length over 0.2-2 mm and largest with the defect
-  under the load. The paper's largest line is 2 x BPFO = 103.6 Hz; in this faithful
-  implementation the lines keep rising with harmonic order up to the band of the
-  contact resonance (sqrt(k_r / M) / 2 pi = 578 Hz at 100 N), because the ball's
-  unloading and reloading is close to a step in force whose acceleration spectrum is
-  flat in order and then lifted by the resonance. Of the low-order lines (below 300 Hz,
-  the range the paper plots) see ``tests/model/bearing/test_paper.py`` for which one is
-  largest; the paper's windowing, record length and transient removal are not stated,
-  and its displacement/velocity/acceleration choice for the plotted spectra is unclear.
-* Inner-race defect: lines at BPFI = 88.2 Hz and its harmonics with sidebands at
-  multiples of f_r = 20 Hz, the defect passing through the load zone once a turn. The
-  paper's 88.79 Hz is BPFI (0.7 % off), 353.3 Hz is 4 x BPFI (352.8 Hz) and 308.9 Hz is
-  BPFI + 11 f_r (308.2 Hz), all reproduced; 397.7 Hz is near 4 BPFI + 2 f_r (392.8 Hz) and
-  2 BPFI + 11 f_r (396.4 Hz), which are lines of the simulated spectrum too.
+* Outer-race defect: lines at BPFO = 51.8 Hz and its harmonics only; they grow with the
+  defect length over 0.2-2 mm and are largest with the defect under the load (0 deg),
+  falling at 45 and 90 deg; at 135 and 180 deg, outside the zero-clearance load zone,
+  the defect meets no loaded ball and the response is that of the healthy bearing.
+* The paper's largest line is 2 x BPFO = 103.6 Hz. Here the acceleration lines rise
+  with harmonic order up to the contact resonance sqrt(k_r / M) / 2 pi = 578 Hz (at
+  100 N); in displacement the lines are of similar size, BPFO the largest of the first
+  four. Each ball passage unloads and reloads the ball within about a millisecond, a
+  short force pulse whose lines are nearly flat over the first harmonics: below the
+  resonance the displacement follows the force (lines of similar size) and the
+  acceleration rises as f^2;
+  no choice of ours singles out 2 x BPFO. The paper does not give its record length,
+  window or transient removal, nor whether its spectra are of displacement, velocity or
+  acceleration, which can account for the difference.
+* Faithful deep defects of 1 mm and longer at 100 N throw the rotor off its balls (x
+  goes negative): it rattles in the bearing, the response is chaotic from one impact to
+  the next, and BPFO-line amplitudes change by ~10-20 % with the step size although
+  their growth with length stands. The time-step checks (halving changes the BPFO lines
+  by < 1 %) hold in the regular regime: finite-ball defects, or faithful ones up to
+  0.5 mm.
+* Inner-race defect: lines at k BPFI +/- m f_r (BPFI = 88.2 Hz, f_r = 20 Hz), the
+  defect passing through the load zone once a turn. Of the paper's lines, 88.79 Hz is
+  BPFI (0.7 % off) and 353.3 Hz is 4 x BPFI (352.8 Hz): both reproduced as strong lines.
+  308.9 Hz (BPFI + 11 f_r = 308.2 Hz) and 397.7 Hz (about 2 BPFI + 11 f_r = 396.4 Hz) are
+  eleven shaft orders away from their carrier and are not among the strong simulated
+  lines, whose neighbours there are 4 BPFI - 2 f_r = 312.8 Hz and 4 BPFI + 2 f_r =
+  392.8 Hz / 5 BPFI - 2 f_r = 401.0 Hz.
 """
 
 from __future__ import annotations
