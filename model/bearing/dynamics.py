@@ -186,12 +186,17 @@ def equations_of_motion(time_s: float, state: FloatArray, params: DynamicsParame
 
 
 @numba.njit(cache=True, inline="always")
-def _acceleration(t, x, vx, y, vy, p, mode, offsets, cos_off, sin_off):
-    mass, damping, load, k, clearance = p[0], p[1], p[2], p[3], p[4]
+def _frame(t, p, mode):
+    # Cage orientation and the defect phase of ball 0 at time t; the RK4 stages of one
+    # step share the mid-step frame, and a step's end frame starts the next step.
     cage = p[5] * t + p[6]
-    c0 = math.cos(cage)
-    s0 = math.sin(cage)
-    base = p[7] * t + p[8]
+    period = math.pi if mode == 2 else 2.0 * math.pi
+    return math.cos(cage), math.sin(cage), (p[7] * t + p[8]) % period
+
+
+@numba.njit(cache=True, inline="always")
+def _acceleration(x, vx, y, vy, c0, s0, psi0, p, mode, offsets, cos_off, sin_off):
+    mass, damping, load, k, clearance = p[0], p[1], p[2], p[3], p[4]
     width, depth = p[9], p[10]
     fx = 0.0
     fy = 0.0
@@ -200,13 +205,13 @@ def _acceleration(t, x, vx, y, vy, p, mode, offsets, cos_off, sin_off):
         sj = s0 * cos_off[j] + c0 * sin_off[j]
         delta = x * cj + y * sj - clearance
         if mode == 1:
-            psi = (base + offsets[j]) % (2.0 * math.pi)
+            psi = psi0 + offsets[j]
+            if psi >= 2.0 * math.pi:
+                psi -= 2.0 * math.pi
             if psi < width:
                 delta -= depth * math.sin(math.pi * psi / width)
-        elif mode == 2 and j == 0:
-            psi = base % math.pi
-            if psi < width:
-                delta -= depth * math.sin(math.pi * psi / width)
+        elif mode == 2 and j == 0 and psi0 < width:
+            delta -= depth * math.sin(math.pi * psi0 / width)
         if delta > 0.0:
             q = k * delta * math.sqrt(delta)
             fx += q * cj
@@ -215,10 +220,12 @@ def _acceleration(t, x, vx, y, vy, p, mode, offsets, cos_off, sin_off):
 
 
 @numba.njit(cache=True, inline="always")
-def _slope(t, x, vx, y, vy, kx, kvx, ky, kvy, a, p, mode, offsets, cos_off, sin_off):
+def _slope(x, vx, y, vy, kx, kvx, ky, kvy, a, frame, ctx):
     # The state slope at (x, vx, y, vy) + a * k, for the inner RK4 stages.
     xs, vxs, ys, vys = x + a * kx, vx + a * kvx, y + a * ky, vy + a * kvy
-    axs, ays = _acceleration(t, xs, vxs, ys, vys, p, mode, offsets, cos_off, sin_off)
+    c0, s0, psi0 = frame
+    p, mode, offsets, cos_off, sin_off = ctx
+    axs, ays = _acceleration(xs, vxs, ys, vys, c0, s0, psi0, p, mode, offsets, cos_off, sin_off)
     return vxs, axs, vys, ays
 
 
@@ -236,7 +243,8 @@ def _integrate_kernel(params, modes, n_balls, state0, dt, n_sub, n_skip, out):
         h = dt[case]
         x, vx, y, vy = state0[case, 0], state0[case, 1], state0[case, 2], state0[case, 3]
         step = 0
-        ax, ay = _acceleration(0.0, x, vx, y, vy, p, mode, offsets, cos_off, sin_off)
+        ctx = (p, mode, offsets, cos_off, sin_off)
+        _, ax, _, ay = _slope(x, vx, y, vy, 0.0, 0.0, 0.0, 0.0, 0.0, _frame(0.0, p, mode), ctx)
         total = n_skip[case] + (n_out - 1) * n_sub[case]
         sample = 0
         while True:
@@ -248,52 +256,19 @@ def _integrate_kernel(params, modes, n_balls, state0, dt, n_sub, n_skip, out):
                 sample += 1
             if step >= total:
                 break
-            t = step * h
+            mid = _frame((step + 0.5) * h, p, mode)
+            end = _frame((step + 1) * h, p, mode)
             # Classical RK4; the stage-1 slope is the acceleration already known.
             k1x, k1vx, k1y, k1vy = vx, ax, vy, ay
-            k2x, k2vx, k2y, k2vy = _slope(
-                t + 0.5 * h,
-                x,
-                vx,
-                y,
-                vy,
-                k1x,
-                k1vx,
-                k1y,
-                k1vy,
-                0.5 * h,
-                p,
-                mode,
-                offsets,
-                cos_off,
-                sin_off,
-            )
-            k3x, k3vx, k3y, k3vy = _slope(
-                t + 0.5 * h,
-                x,
-                vx,
-                y,
-                vy,
-                k2x,
-                k2vx,
-                k2y,
-                k2vy,
-                0.5 * h,
-                p,
-                mode,
-                offsets,
-                cos_off,
-                sin_off,
-            )
-            k4x, k4vx, k4y, k4vy = _slope(
-                t + h, x, vx, y, vy, k3x, k3vx, k3y, k3vy, h, p, mode, offsets, cos_off, sin_off
-            )
+            k2x, k2vx, k2y, k2vy = _slope(x, vx, y, vy, k1x, k1vx, k1y, k1vy, 0.5 * h, mid, ctx)
+            k3x, k3vx, k3y, k3vy = _slope(x, vx, y, vy, k2x, k2vx, k2y, k2vy, 0.5 * h, mid, ctx)
+            k4x, k4vx, k4y, k4vy = _slope(x, vx, y, vy, k3x, k3vx, k3y, k3vy, h, end, ctx)
             x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
             vx += h / 6.0 * (k1vx + 2.0 * k2vx + 2.0 * k3vx + k4vx)
             y += h / 6.0 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
             vy += h / 6.0 * (k1vy + 2.0 * k2vy + 2.0 * k3vy + k4vy)
             step += 1
-            ax, ay = _acceleration(step * h, x, vx, y, vy, p, mode, offsets, cos_off, sin_off)
+            _, ax, _, ay = _slope(x, vx, y, vy, 0.0, 0.0, 0.0, 0.0, 0.0, end, ctx)
 
 
 def integrate_batch(
