@@ -9,9 +9,10 @@ _base
 _dispatch
     ``decode_samples``: picks the decoder from the content type, the file name or the
     magic number; ``supported_content_types()`` for 415 answers.
-_raw, _npy, _json
+_raw, _npy, _wav, _csv, _mat, _json
     Raw little-endian float32/float64; ``.npy``/``.npz`` (headers parsed by hand, never
-    ``np.load``, never a pickle); small JSON.
+    ``np.load``, never a pickle); WAV (PCM and float, scipy); CSV/text (numpy, locale-free);
+    MATLAB v4/v5 (scipy) and v7.3/HDF5 (h5py); small JSON.
 
 Every failure is a ``ReaderError`` (a ``ValueError``) whose message starts with the format
 and says what is wrong.

@@ -192,9 +192,10 @@ def finish(
     values = np.asarray(values)
     shape = check_layout(values.shape, values.dtype, fmt, what)
     check_count(shape[0], max_samples, fmt, what)
-    samples = np.ascontiguousarray(values.reshape(shape), dtype=np.float64)
-    if scale is not None:
-        samples = samples * scale
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite values are named below
+        samples = np.ascontiguousarray(values.reshape(shape), dtype=np.float64)
+        if scale is not None:
+            samples = samples * scale
     check_finite(samples, fmt, what)
     samples.flags.writeable = False
     meta = {"dtype": values.dtype.name, **(metadata or {})}

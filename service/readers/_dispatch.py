@@ -6,7 +6,7 @@ from collections.abc import Callable
 from pathlib import PurePath
 from typing import Any
 
-from service.readers import _json, _npy, _raw
+from service.readers import _csv, _json, _mat, _npy, _raw, _wav
 from service.readers._base import DecodedRecord, Input, ReaderError, Source, UnsupportedFormat
 
 Decoder = Callable[..., DecodedRecord]
@@ -15,6 +15,9 @@ DECODERS: dict[str, Decoder] = {
     "raw": _raw.decode_raw,
     "npy": _npy.decode_npy,
     "npz": _npy.decode_npz,
+    "wav": _wav.decode_wav,
+    "csv": _csv.decode_csv,
+    "mat": _mat.decode_mat,
     "json": _json.decode_json,
 }
 
@@ -26,6 +29,19 @@ CONTENT_TYPES: dict[str, str] = {
     "application/x-npz": "npz",
     "application/npz": "npz",
     "application/zip": "npz",
+    "audio/wav": "wav",
+    "audio/x-wav": "wav",
+    "audio/wave": "wav",
+    "audio/vnd.wave": "wav",
+    "text/csv": "csv",
+    "application/csv": "csv",
+    "text/tab-separated-values": "csv",
+    "text/plain": "csv",
+    "application/x-matlab-data": "mat",
+    "application/matlab": "mat",
+    "application/x-mat": "mat",
+    "application/x-hdf5": "mat",
+    "application/x-hdf": "mat",
     "application/json": "json",
 }
 
@@ -36,6 +52,13 @@ EXTENSIONS: dict[str, str] = {
     ".f64": "raw",
     ".npy": "npy",
     ".npz": "npz",
+    ".wav": "wav",
+    ".csv": "csv",
+    ".tsv": "csv",
+    ".txt": "csv",
+    ".mat": "mat",
+    ".h5": "mat",
+    ".hdf5": "mat",
     ".json": "json",
 }
 
@@ -47,6 +70,9 @@ _MAGIC: tuple[tuple[bytes, int, str], ...] = (
     (_npy.NPY_MAGIC, 0, "npy"),
     (_npy.ZIP_MAGIC, 0, "npz"),
     (_npy.EMPTY_ZIP_MAGIC, 0, "npz"),
+    (_mat.MAT5_MAGIC, 0, "mat"),
+    (_mat.HDF5_MAGIC, 0, "mat"),
+    (_mat.HDF5_MAGIC, 512, "mat"),
 )
 
 
@@ -71,6 +97,8 @@ def sniff_format(head: bytes) -> str | None:
     for magic, offset, fmt in _MAGIC:
         if head[offset : offset + len(magic)] == magic:
             return fmt
+    if head[:4] == _wav.RIFF_MAGIC and head[8:12] == _wav.WAVE_MAGIC:
+        return "wav"
     return None
 
 

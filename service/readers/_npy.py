@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import zipfile
+import zlib
 from typing import IO, Any
 
 import numpy as np
@@ -187,7 +188,14 @@ def decode_npz(
             values = signal.read()
         except ReaderError:
             raise
-        except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError) as exc:
+        except (
+            zipfile.BadZipFile,
+            zlib.error,
+            OSError,
+            EOFError,
+            ValueError,
+            NotImplementedError,
+        ) as exc:
             # a corrupt member: bad CRC, a truncated deflate stream, an unknown compression
             raise ReaderError(f"npz: damaged archive: {exc}", source_format="npz") from exc
     others = sorted(n for n in members if n != signal.name and n not in _FS_NAMES + _RPM_NAMES)

@@ -9,7 +9,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bcm_encoders import encode_json, encode_npy, encode_npz, encode_raw
+from bcm_encoders import (
+    encode_csv,
+    encode_json,
+    encode_mat,
+    encode_mat73,
+    encode_npy,
+    encode_npz,
+    encode_raw,
+    encode_wav,
+)
 
 from service.readers import (
     DecodedRecord,
@@ -25,6 +34,9 @@ NPY = "application/x-npy"
 NPZ = "application/x-npz"
 OCTET = "application/octet-stream"
 JSON = "application/json"
+WAV = "audio/wav"
+CSV = "text/csv"
+MAT = "application/x-matlab-data"
 
 
 @pytest.fixture
@@ -280,6 +292,279 @@ def test_rejects_npz_with_corrupt_member(samples: np.ndarray) -> None:
         decode_samples(bytes(data), content_type=NPZ)
 
 
+# --- wav -------------------------------------------------------------------------------
+
+
+def test_wav_float32_round_trips_exactly_with_its_rate(samples: np.ndarray) -> None:
+    record = decode_samples(encode_wav(samples, 12000), content_type=WAV)
+    assert_exact(record, samples)
+    assert (record.fs_hz, record.source_format, record.channel) == (12000.0, "wav", None)
+
+
+@pytest.mark.parametrize(("dtype", "full_scale"), [("int16", 2**15), ("int32", 2**31)])
+def test_wav_pcm_is_scaled_to_full_scale_one(
+    rng: np.random.Generator, dtype: str, full_scale: int
+) -> None:
+    info = np.iinfo(dtype)
+    pcm = rng.integers(info.min, info.max, 2000, endpoint=True).astype(dtype)
+    record = decode_samples(encode_wav(pcm, 48000), filename="rec.WAV")
+    assert_exact(record, pcm.astype(np.float64) / full_scale)
+    assert record.metadata["pcm_full_scale"] == 1.0
+
+
+def test_wav_24_bit_pcm(rng: np.random.Generator) -> None:
+    values = rng.integers(-(2**23), 2**23, 500)
+    frames = b"".join(int(v).to_bytes(3, "little", signed=True) for v in values)
+    header = (
+        b"RIFF" + (36 + len(frames)).to_bytes(4, "little") + b"WAVEfmt "
+        + (16).to_bytes(4, "little") + (1).to_bytes(2, "little") + (1).to_bytes(2, "little")
+        + (25600).to_bytes(4, "little") + (25600 * 3).to_bytes(4, "little")
+        + (3).to_bytes(2, "little") + (24).to_bytes(2, "little")
+        + b"data" + len(frames).to_bytes(4, "little")
+    )  # fmt: skip
+    record = decode_samples(header + frames, content_type="audio/x-wav")
+    assert_exact(record, values / 2**23)
+    assert record.fs_hz == 25600.0
+
+
+def test_wav_8_bit_pcm_is_centred(rng: np.random.Generator) -> None:
+    pcm = rng.integers(0, 256, 300).astype(np.uint8)
+    record = decode_samples(encode_wav(pcm, 8000), content_type=WAV)
+    assert_exact(record, (pcm.astype(np.float64) - 128) / 128)
+
+
+def test_wav_stereo_needs_a_channel(samples: np.ndarray) -> None:
+    data = encode_wav(np.stack([samples, -samples], axis=1), 12000)
+    with pytest.raises(ReaderError, match=r"wav: 2 channels: choose one with channel=0..1"):
+        decode_samples(data, content_type=WAV)
+    assert_exact(decode_samples(data, content_type=WAV, channel=1), -samples)
+    assert decode_samples(data, content_type=WAV, channel="0").channel == "0"
+    with pytest.raises(ReaderError, match=r"wav: no channel 2: the file has 2"):
+        decode_samples(data, content_type=WAV, channel=2)
+    with pytest.raises(ReaderError, match=r"wav: channel must be an index 0..1, got 'left'"):
+        decode_samples(data, content_type=WAV, channel="left")
+
+
+def test_rejects_malformed_wav(samples: np.ndarray) -> None:
+    data = encode_wav(samples, 12000)
+    with pytest.raises(ReaderError, match=r"wav: not a WAV file \(no RIFF/WAVE header\)"):
+        decode_samples(b"RIFX" + data[4:8] + b"AVI " + data[12:], content_type=WAV)
+    with pytest.raises(ReaderError, match=r"wav: unreadable WAV file"):
+        decode_samples(data[:30], content_type=WAV)
+    nan = samples.copy()
+    nan[5] = np.nan
+    with pytest.raises(ReaderError, match=r"wav: channel 0: sample 5 is NaN"):
+        decode_samples(encode_wav(nan, 12000), content_type=WAV)
+    with pytest.raises(TooManySamples, match=r"wav: channel 0 holds 4096 samples"):
+        decode_samples(data, content_type=WAV, max_samples=1000)
+
+
+# --- csv -------------------------------------------------------------------------------
+
+
+def test_csv_single_column_round_trips_exactly(samples: np.ndarray) -> None:
+    record = decode_samples(encode_csv(samples), content_type=CSV)
+    assert_exact(record, samples)
+    assert (record.fs_hz, record.source_format) == (None, "csv")
+
+
+def test_csv_time_column_gives_the_rate(samples: np.ndarray) -> None:
+    record = decode_samples(encode_csv(samples, header="time,accel", fs_hz=12000), filename="a.csv")
+    assert_exact(record, samples)
+    assert record.fs_hz == pytest.approx(12000, rel=1e-9)
+    assert (record.channel, record.metadata["time_column"]) == ("accel", "time")
+
+
+def test_csv_time_column_without_header(samples: np.ndarray) -> None:
+    record = decode_samples(encode_csv(samples[:100], fs_hz=2560), content_type=CSV)
+    assert_exact(record, samples[:100])
+    assert record.fs_hz == pytest.approx(2560, rel=1e-9)
+
+
+def test_csv_time_in_milliseconds_and_named_columns() -> None:
+    text = "Time [ms];Drive end;Fan end\n0,0;0,5;1\n0,5;-0,25;2\n1,0;1,5e-1;3\n"
+    record = decode_samples(text.encode(), content_type=CSV, channel="drive END")
+    assert_exact(record, np.array([0.5, -0.25, 0.15]))
+    assert record.fs_hz == pytest.approx(2000.0)
+    assert_exact(decode_samples(text.encode(), content_type=CSV, channel=2), np.array([1, 2, 3.0]))
+
+
+def test_csv_comments_give_fs_and_rpm_and_tabs_and_quotes_work() -> None:
+    text = '# fs_hz = 48000\n# rpm: 1772\n"x"\t"y"\n1\t"2"\n3\t4\n'
+    record = decode_samples(text.encode(), content_type="text/tab-separated-values", channel="y")
+    assert_exact(record, np.array([2.0, 4.0]))
+    assert (record.fs_hz, record.rpm) == (48000.0, 1772.0)
+
+
+def test_csv_is_locale_free(samples: np.ndarray) -> None:
+    import locale
+
+    before = locale.setlocale(locale.LC_NUMERIC)
+    try:
+        for name in ("de_DE.UTF-8", "fr_FR.UTF-8"):
+            try:
+                locale.setlocale(locale.LC_NUMERIC, name)
+            except locale.Error:
+                continue
+            assert_exact(decode_samples(encode_csv(samples[:50]), content_type=CSV), samples[:50])
+    finally:
+        locale.setlocale(locale.LC_NUMERIC, before)
+
+
+def test_csv_signal_column_is_the_default_among_several() -> None:
+    record = decode_samples(b"a,signal,b\n1,2,3\n4,5,6\n", content_type=CSV)
+    assert_exact(record, np.array([2.0, 5.0]))
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("", r"csv: no data lines \(the file is empty\)"),
+        ("# only a comment\n\n", r"csv: no data lines"),
+        ("x,y\n", r"csv: a header \(x, y\) but no data lines"),
+        ("x,y\n1,2\n3\n", r"csv: line 3 has 1 fields, expected 2"),
+        ("x\n1\n2\nabc\n", r"csv: line 4, column 1: 'abc', not a number"),
+        ("x,y\n1,\n", r"csv: line 2, column 2: an empty field"),
+        ("1,2,3\n4,5,6\n", r"csv: 3 data columns \(0, 1, 2\): choose one with channel"),
+        ("a,b\n1,2\n", r"csv: 2 data columns \(a, b\)"),
+        ("a,b\n1,2\n", r"csv: 2 data columns"),
+        ("x\n1\nnan\n", r"csv: column 'x': sample 1 is NaN"),
+        ("1\n-inf\n", r"csv: column 0: sample 1 is -inf"),
+        ("t,x\n0,1\n1,2\n5,3\n", r"csv: time column 't' is not evenly increasing"),
+        ("t,x\n0,1\n0,2\n", r"csv: time column 't' is not evenly increasing"),
+        ("t,x\n0,1\n", r"csv: time column 't' needs at least 2 rows"),
+        ("# fs_hz = fast\n1\n", r"csv: line 1: fs_hz in a comment must be a number, got 'fast'"),
+        ("# fs_hz = -5\n1\n", r"csv: fs_hz in a comment must be > 0 and finite, got -5.0"),
+    ],
+)
+def test_rejects_malformed_csv(text: str, message: str) -> None:
+    with pytest.raises(ReaderError, match=message):
+        decode_samples(text.encode(), content_type=CSV)
+
+
+def test_rejects_csv_with_unknown_column_or_binary_data() -> None:
+    with pytest.raises(ReaderError, match=r"csv: no column named 'z' \(columns: x, y\)"):
+        decode_samples(b"x,y\n1,2\n", content_type=CSV, channel="z")
+    with pytest.raises(ReaderError, match=r"csv: no column 5: the file has 2"):
+        decode_samples(b"x,y\n1,2\n", content_type=CSV, channel=5)
+    with pytest.raises(ReaderError, match=r"csv: binary data \(NUL bytes\)"):
+        decode_samples("1\n2\n".encode("utf-16"), content_type=CSV)
+
+
+def test_csv_over_max_samples_before_parsing(samples: np.ndarray) -> None:
+    with pytest.raises(TooManySamples, match=r"csv: file holds 4096 samples"):
+        decode_samples(encode_csv(samples), content_type=CSV, max_samples=4095)
+
+
+# --- mat -------------------------------------------------------------------------------
+
+
+def _cwru(samples: np.ndarray) -> dict[str, np.ndarray]:
+    column = samples.astype(np.float64)[:, None]  # MATLAB stores the series as N x 1
+    return {
+        "X105_DE_time": column,
+        "X105_FE_time": 2 * column,
+        "X105_BA_time": column / 3,
+        "X105RPM": np.array([[1797.0]]),
+    }
+
+
+@pytest.mark.parametrize("compressed", [False, True])
+def test_mat_v5_cwru_layout(samples: np.ndarray, compressed: bool) -> None:
+    data = encode_mat(_cwru(samples), compressed=compressed)
+    record = decode_samples(data, content_type=MAT)
+    assert_exact(record, samples)
+    assert (record.source_format, record.channel, record.rpm, record.fs_hz) == (
+        "mat",
+        "X105_DE_time",
+        1797.0,
+        None,
+    )
+    assert record.metadata["other_variables"] == ["X105_FE_time", "X105_BA_time"]
+    assert_exact(decode_samples(data, content_type=MAT, channel="fe"), 2 * samples)
+    assert_exact(
+        decode_samples(data, content_type=MAT, channel="X105_BA_time"),
+        samples.astype(np.float64) / 3,
+    )
+
+
+def test_mat_v7_3_cwru_layout(samples: np.ndarray, tmp_path: Path) -> None:
+    path = tmp_path / "105.mat"
+    path.write_bytes(encode_mat73(_cwru(samples)))
+    record = decode_samples(path)
+    assert_exact(record, samples)
+    assert (record.source_format, record.channel, record.rpm) == ("mat73", "X105_DE_time", 1797.0)
+    assert_exact(decode_samples(path, channel="FE"), 2 * samples)
+
+
+@pytest.mark.parametrize("encode", [encode_mat, encode_mat73])
+def test_mat_single_series_float32_and_fs(samples: np.ndarray, encode) -> None:  # type: ignore[no-untyped-def]
+    data = encode({"acc": samples[None, :], "fs": np.array([[25600.0]])})
+    record = decode_samples(data, filename="r.mat")
+    assert_exact(record, samples)
+    assert (record.channel, record.fs_hz, record.metadata["dtype"]) == ("acc", 25600.0, "float32")
+
+
+def test_mat_picks_the_rpm_of_the_chosen_record(samples: np.ndarray) -> None:
+    arrays = {**_cwru(samples), "X099_DE_time": samples[:, None], "X099RPM": np.array([[1750.0]])}
+    data = encode_mat(arrays)
+    with pytest.raises(ReaderError, match=r"mat: several DE series \(X105_DE_time, X099_DE_time\)"):
+        decode_samples(data, content_type=MAT)
+    assert decode_samples(data, content_type=MAT, channel="X099_DE_time").rpm == 1750.0
+
+
+@pytest.mark.parametrize(
+    ("arrays", "message"),
+    [
+        ({"a": np.zeros((10, 3))}, r"mat: no numeric series|variable 'a' has shape \(10, 3\)"),
+        ({"a": np.arange(5.0), "b": np.arange(5.0)}, r"mat: several series \(a, b\)"),
+        ({"name": "text"}, r"mat: no numeric series among the variables \(name: char 1x4\)"),
+        ({"a": np.zeros(0)}, r"mat: no numeric series"),
+        ({"a": np.array([1.0, np.inf])}, r"mat: variable 'a': sample 1 is \+inf"),
+        ({"a": np.arange(5.0), "fs": np.array(-1.0)}, r"mat: variable 'fs' must be > 0"),
+        (
+            {"a": np.arange(4) + 1j},
+            r"mat: no numeric series among the variables \(a: complex double 1x4\)",
+        ),
+    ],
+)
+def test_rejects_bad_mat_content(arrays: dict, message: str) -> None:
+    with pytest.raises(ReaderError, match=message):
+        decode_samples(encode_mat(arrays), content_type=MAT)
+
+
+def test_rejects_mat_with_2d_channel_or_missing_variable(samples: np.ndarray) -> None:
+    data = encode_mat({"a": np.zeros((10, 3)), "b": samples})
+    with pytest.raises(ReaderError, match=r"mat: variable 'a' has shape \(10, 3\)"):
+        decode_samples(data, content_type=MAT, channel="a")
+    with pytest.raises(
+        ReaderError, match=r"mat: no variable 'DE' \(variables: a: double 10x3, b: single 1x4096\)"
+    ):
+        decode_samples(data, content_type=MAT, channel="DE")
+    with pytest.raises(
+        ReaderError, match=r"mat: variable 'c' is not a real numeric array \(it is char\)"
+    ):
+        decode_samples(encode_mat({"b": samples, "c": "text"}), content_type=MAT, channel="c")
+
+
+def test_rejects_truncated_or_garbage_mat(samples: np.ndarray) -> None:
+    data = encode_mat(_cwru(samples))
+    for cut in (len(data) // 2, len(data) - 20, 300):
+        with pytest.raises(ReaderError, match=r"mat: truncated file: the data element at byte"):
+            decode_samples(data[:cut], content_type=MAT)
+    with pytest.raises(ReaderError, match=r"mat: not a MATLAB v5 file .* nor v7.3"):
+        decode_samples(b"this is not a MAT file at all" * 10, content_type=MAT)
+    h5 = encode_mat73(_cwru(samples))
+    with pytest.raises(ReaderError, match=r"mat73: unreadable HDF5 file"):
+        decode_samples(h5[:2000], content_type=MAT)
+
+
+def test_mat_over_max_samples_before_reading(samples: np.ndarray) -> None:
+    for data in (encode_mat(_cwru(samples), compressed=True), encode_mat73(_cwru(samples))):
+        with pytest.raises(TooManySamples, match=r"variable 'X105_DE_time' holds 4096 samples"):
+            decode_samples(data, content_type=MAT, max_samples=4000)
+
+
 # --- json ------------------------------------------------------------------------------
 
 
@@ -344,6 +629,9 @@ def test_content_type_wins_and_parameters_are_ignored() -> None:
 def test_generic_body_is_sniffed_by_magic(samples: np.ndarray) -> None:
     assert decode_samples(encode_npy(samples), content_type=OCTET).source_format == "npy"
     assert decode_samples(encode_npz(samples)).source_format == "npz"
+    assert decode_samples(encode_wav(samples, 8000), content_type=OCTET).source_format == "wav"
+    assert decode_samples(encode_mat(_cwru(samples))).source_format == "mat"
+    assert decode_samples(encode_mat73(_cwru(samples))).source_format == "mat73"
 
 
 def test_unsupported_content_type_lists_the_supported_ones() -> None:
@@ -354,7 +642,7 @@ def test_unsupported_content_type_lists_the_supported_ones() -> None:
         decode_samples(b"\x89PNG", content_type="image/png")
     with pytest.raises(UnsupportedFormat, match=r"cannot tell the format"):
         decode_samples(b"1,2,3", filename="record.xyz")
-    assert {"application/octet-stream", NPY, NPZ, JSON} <= set(supported_content_types())
+    assert {OCTET, NPY, NPZ, WAV, CSV, MAT, JSON} <= set(supported_content_types())
 
 
 def test_missing_file_is_a_reader_error(tmp_path: Path) -> None:
