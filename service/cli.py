@@ -86,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Modules that add their own subcommand with ``register(subparsers)``.
-_COMMAND_MODULES: tuple[str, ...] = ("service.commands.keys",)
+_COMMAND_MODULES: tuple[str, ...] = ("service.commands.keys", "service.commands.evaluate")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,123 @@
+"""``evaluate_dataset``: the whole evaluation from Python (the CLI is a thin wrapper)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any, TextIO
+
+from service.evaluation.dataset import read_dataset
+from service.evaluation.executors import run_in_pool, run_in_process, run_on_dask
+from service.evaluation.metrics import Evaluation, build_evaluation
+from service.evaluation.progress import Progress
+from service.evaluation.runner import RecordResult, RecordTask
+
+
+def evaluate_dataset(
+    path: str | Path,
+    *,
+    workers: int | None = None,
+    dask: str | None = None,
+    server: str | None = None,
+    api_key: str | None = None,
+    model_matching: bool = True,
+    limit: int | None = None,
+    concurrency: int = 4,
+    progress: bool | TextIO = False,
+) -> Evaluation:
+    """Score every record of a dataset directory against its manifest labels.
+
+    Parameters
+    ----------
+    path
+        Dataset directory (``manifest.csv``, optional ``bearings.csv``, the records).
+    workers
+        Score in this many local processes (None or 1: in this process); with
+        ``dask="local"``, the number of workers of the LocalCluster.
+    dask
+        Address of a Dask scheduler (``tcp://host:8786``), or ``"local"`` for a
+        LocalCluster on this machine.
+    server, api_key
+        Base URL of a running bearing-cm API and a key with the write role: every
+        record is POSTed to it and its stored diagnosis read back.
+    model_matching
+        False for the ablation: the verdict from spectral evidence alone.
+    limit
+        Only the first ``limit`` manifest rows.
+    concurrency
+        Requests in flight at once in server mode.
+    progress
+        True: a progress bar on stderr when it is a terminal; or the stream to draw on.
+
+    Returns
+    -------
+    Evaluation
+        Metrics, per-record results and the rows that could not be scored (``errors``).
+    """
+    pooled = workers not in (None, 1) and dask is None
+    if sum((pooled, dask is not None, server is not None)) > 1 or (server and workers):
+        raise ValueError("choose one of workers, dask and server (workers may size dask='local')")
+    if server is not None and not api_key:
+        raise ValueError("server mode needs an api_key (bearing-cm keys create --role write)")
+    start = time.perf_counter()
+    dataset = read_dataset(path, limit=limit)
+    tasks = [
+        RecordTask(index=i, spec=spec, model_matching=model_matching)
+        for i, spec in enumerate(dataset.records)
+    ]
+    run: dict[str, Any] = {
+        "dataset": str(Path(path)),
+        "model_matching": model_matching,
+        "executor": _executor_name(workers, dask, server),
+        "bearings_csv": sorted(dataset.geometries),
+    }
+    if server is not None:
+        from service.evaluation.client import run_on_server
+
+        results_iter: Iterator[RecordResult] = run_on_server(
+            tasks,
+            base_url=server,
+            api_key=api_key or "",
+            geometries=dataset.geometries,
+            concurrency=concurrency,
+        )
+    elif dask is not None:
+        results_iter = run_on_dask(tasks, address=dask, local_workers=workers)
+    elif workers not in (None, 1):
+        results_iter = run_in_pool(tasks, workers=int(workers))  # type: ignore[arg-type]
+    else:
+        results_iter = run_in_process(tasks)
+    results = _collect(results_iter, len(tasks), progress)
+    algorithm = {r.diagnosis.get("algorithm_version") for r in results if r.ok}
+    run["algorithm_version"] = sorted(v for v in algorithm if v)
+    return build_evaluation(
+        results,
+        elapsed_s=time.perf_counter() - start,
+        errors=[p.to_dict() for p in dataset.problems],
+        run=run,
+    )
+
+
+def _collect(
+    results: Iterator[RecordResult], total: int, progress: bool | TextIO
+) -> Sequence[RecordResult]:
+    bar = Progress(total, stream=None if progress is True else progress) if progress else None
+    out = []
+    for result in results:
+        out.append(result)
+        if bar is not None:
+            bar.advance(failed=not result.ok)
+    if bar is not None:
+        bar.close()
+    return out
+
+
+def _executor_name(workers: int | None, dask: str | None, server: str | None) -> str:
+    if server is not None:
+        return f"server {server}"
+    if dask is not None:
+        return f"dask {dask}" + (f" ({workers} workers)" if dask == "local" and workers else "")
+    if workers not in (None, 1):
+        return f"process pool ({workers} workers)"
+    return "in-process"

@@ -1,0 +1,79 @@
+"""Where the records are scored: this process, a local process pool, or a Dask cluster.
+
+Each executor takes the tasks and yields ``RecordResult`` objects as they complete (any
+order; the metrics sort them back into manifest order). All run the same ``run_task``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import replace
+
+from service.evaluation.runner import RecordResult, RecordTask, error_result, run_task
+
+
+def run_in_process(tasks: Sequence[RecordTask]) -> Iterator[RecordResult]:
+    """One record after the other, here."""
+    for task in tasks:
+        yield run_task(task)
+
+
+def run_in_pool(tasks: Sequence[RecordTask], *, workers: int) -> Iterator[RecordResult]:
+    """``workers`` local processes (``concurrent.futures.ProcessPoolExecutor``)."""
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    # Each worker reads its record from disk: only the small task is pickled.
+    with ProcessPoolExecutor(max_workers=min(workers, max(len(tasks), 1))) as pool:
+        futures = {pool.submit(run_task, task): task for task in tasks}
+        for future in as_completed(futures):
+            try:
+                yield future.result()
+            except Exception as exc:  # a worker that died (killed, out of memory)
+                yield error_result(futures[future], f"worker failed: {type(exc).__name__}: {exc}")
+
+
+def run_on_dask(
+    tasks: Sequence[RecordTask], *, address: str, local_workers: int | None = None
+) -> Iterator[RecordResult]:
+    """A Dask distributed cluster at ``address``, or a LocalCluster for ``"local"``
+    (``local_workers`` processes; default one per CPU, at most 4).
+
+    The record bytes travel with each task, so the workers need bearing-cm installed but
+    not the dataset directory.
+    """
+    try:
+        from dask.distributed import Client, LocalCluster
+        from dask.distributed import as_completed as dask_completed
+    except ImportError as exc:  # pragma: no cover - dask is a declared dependency
+        raise RuntimeError(
+            "--dask needs dask[distributed]: pip install 'dask[distributed]'"
+        ) from exc
+
+    cluster = None
+    if address == "local":
+        n = local_workers or min(os.cpu_count() or 1, 4)
+        n = max(1, min(n, len(tasks)))
+        cluster = LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+        client = Client(cluster)
+    else:
+        client = Client(address)
+    try:
+        payload = [replace(task, content=task.read_bytes()) for task in tasks]
+        futures = client.map(run_task, payload, pure=False)
+        by_key = {future.key: task for future, task in zip(futures, tasks, strict=True)}
+        for future in dask_completed(futures):
+            try:
+                yield future.result()
+            except Exception as exc:
+                yield error_result(
+                    by_key[future.key], f"dask task failed: {type(exc).__name__}: {exc}"
+                )
+            future.release()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

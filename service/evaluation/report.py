@@ -1,0 +1,241 @@
+"""The Markdown report of a run (``--report FILE.md``) and its PNG figures beside it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from service.evaluation.metrics import VERDICTS, Evaluation, group_metrics
+from service.evaluation.runner import RecordResult
+
+# (title, key of group_metrics) of the per-group tables.
+GROUPS = (
+    ("label", "label"),
+    ("fault size (mm)", "fault_size_mm"),
+    ("load (hp)", "load_hp"),
+    ("load (N)", "load_n"),
+    ("sampling rate (Hz)", "fs_hz"),
+    ("bearing", "bearing_model"),
+    ("outer-race position", "or_position"),
+)
+MAX_EVIDENCE_LINES = 6
+
+
+def write_report(evaluation: Evaluation, path: Path) -> list[Path]:
+    """Write ``path`` (Markdown) and its figures ``<stem>_confusion.png`` and
+    ``<stem>_size.png`` beside it; returns the files written."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    confusion_png = path.with_name(f"{path.stem}_confusion.png")
+    size_png = path.with_name(f"{path.stem}_size.png")
+    plot_confusion(evaluation, confusion_png)
+    plot_sizes(evaluation, size_png)
+    path.write_text(render_report(evaluation, figures=(confusion_png.name, size_png.name)))
+    return [path, confusion_png, size_png]
+
+
+def render_report(evaluation: Evaluation, *, figures: tuple[str, str] | None = None) -> str:
+    """The report as Markdown text."""
+    summary = evaluation.summary()
+    run = summary["run"]
+    lines = ["# bearing-cm evaluation", ""]
+    lines += [
+        f"* dataset: `{run.get('dataset', '')}`",
+        f"* executor: {run.get('executor', '')}",
+        f"* model matching: {'on' if run.get('model_matching', True) else 'off (ablation)'}",
+        f"* algorithm version: {', '.join(run.get('algorithm_version', [])) or '-'}",
+        f"* records scored: {summary['n_records']}, not scored: {summary['n_errors']}",
+        f"* run time: {summary['elapsed_s']:.1f} s",
+        "",
+        "## Summary",
+        "",
+        "| metric | value |",
+        "|---|---|",
+        f"| accuracy (healthy/outer/inner) | {_fmt(summary['accuracy_race_healthy'])} |",
+        f"| false-alarm rate | {_fmt(summary['false_alarm_rate'])} |",
+    ]
+    lines += [f"| recall {label} | {_fmt(v)} |" for label, v in summary["recall"].items()]
+    size = summary["size"]
+    lines += [
+        f"| size: n | {size['n']} |",
+        f"| size: MAE (mm) | {_fmt(size['mae_mm'])} |",
+        f"| size: Spearman | {_fmt(size['spearman'])} |",
+        f"| size: 80 % interval coverage | {_fmt(size['coverage_80'])} |",
+        "",
+        "## Confusion matrix",
+        "",
+        "Rows: label; columns: prediction.",
+        "",
+    ]
+    lines += _confusion_table(summary["confusion"])
+    if figures is not None:
+        lines += ["", f"![confusion matrix]({figures[0]})", ""]
+    lines += ["", "## Metrics per group", ""]
+    scored = evaluation.scored
+    for title, key in GROUPS:
+        rows = group_metrics(scored, key)
+        if all(row["value"] is None for row in rows):
+            continue
+        lines += [f"### {title}", "", "| value | n | accuracy | no call |", "|---|---|---|---|"]
+        lines += [
+            f"| {_fmt(row['value'])} | {row['n']} | {_fmt(row['accuracy'])} | "
+            f"{_fmt(row['no_call'])} |"
+            for row in rows
+        ]
+        lines.append("")
+    lines += ["## Size estimates", ""]
+    if figures is not None:
+        lines += [f"![estimated vs true size]({figures[1]})", ""]
+    lines += [
+        f"{size['n']} correctly classified defects with a known size and an estimate.",
+        "",
+        "## Misclassified records",
+        "",
+    ]
+    wrong = [r for r in scored if r.predicted != r.label]
+    if not wrong:
+        lines.append("None.")
+    for r in wrong:
+        lines += _misclassified(r)
+    if evaluation.errors:
+        lines += ["", "## Rows not scored", "", "| line | file | error |", "|---|---|---|"]
+        lines += [
+            f"| {e.get('row') or '-'} | {_escape(e.get('file') or '')} | "
+            f"{_escape(e.get('error') or '')} |"
+            for e in evaluation.errors
+        ]
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def plot_confusion(evaluation: Evaluation, path: Path) -> None:
+    """Counts heat map, labels down, predictions across."""
+    plt = _pyplot()
+    confusion = evaluation.confusion
+    labels = list(confusion) or ["(none)"]
+    counts = [[confusion.get(label, {}).get(v, 0) for v in VERDICTS] for label in labels]
+    fig, ax = plt.subplots(figsize=(6.0, 1.2 + 0.6 * len(labels)))
+    image = ax.imshow(counts, cmap="Blues", aspect="auto")
+    ax.set_xticks(range(len(VERDICTS)), labels=list(VERDICTS))
+    ax.set_yticks(range(len(labels)), labels=labels)
+    ax.set_xlabel("predicted")
+    ax.set_ylabel("label")
+    peak = max((max(row) for row in counts), default=0)
+    for i, row in enumerate(counts):
+        for j, value in enumerate(row):
+            colour = "white" if peak and value > peak / 2 else "black"
+            ax.text(j, i, str(value), ha="center", va="center", color=colour)
+    fig.colorbar(image, ax=ax)
+    ax.set_title("confusion matrix")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def plot_sizes(evaluation: Evaluation, path: Path) -> None:
+    """Estimated vs true size, with the 80 % intervals, one marker per fault type."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 5.0))
+    pairs = [
+        r
+        for r in evaluation.scored
+        if r.predicted == r.label and r.fault_size_mm is not None and r.size_mm is not None
+    ]
+    markers = {"outer": "o", "inner": "s", "ball": "^"}
+    top = 0.0
+    for label, marker in markers.items():
+        chosen = [r for r in pairs if r.label == label]
+        if not chosen:
+            continue
+        x = [r.fault_size_mm for r in chosen]
+        y = [r.size_mm for r in chosen]
+        low = [r.size_mm - r.size_interval_mm[0] if r.size_interval_mm else 0.0 for r in chosen]  # type: ignore[operator]
+        high = [r.size_interval_mm[1] - r.size_mm if r.size_interval_mm else 0.0 for r in chosen]  # type: ignore[operator]
+        ax.errorbar(x, y, yerr=[low, high], fmt=marker, capsize=3, label=label, alpha=0.8)
+        top = max(
+            top, *x, *(r.size_interval_mm[1] if r.size_interval_mm else r.size_mm for r in chosen)
+        )  # type: ignore[type-var]
+    if pairs:
+        ax.plot([0, top * 1.05], [0, top * 1.05], "k--", linewidth=0.8, label="y = x")
+        ax.legend()
+    else:
+        ax.text(0.5, 0.5, "no sized defects", ha="center", va="center", transform=ax.transAxes)
+    ax.set_xlabel("true size (mm)")
+    ax.set_ylabel("estimated size (mm)")
+    ax.set_title("estimated vs true defect size")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _misclassified(r: RecordResult) -> list[str]:
+    lines = [
+        f"### {_escape(r.file)}",
+        "",
+        f"label **{r.label}**, predicted **{r.predicted}** "
+        f"(confidence {_fmt(r.confidence)}); rpm {_fmt(r.rpm)}, fs {_fmt(r.fs_hz)} Hz, "
+        f"shaft speed found {_fmt(r.diagnosis.get('shaft_speed_hz'))} Hz, "
+        f"band {_band(r.diagnosis.get('band_hz'))}",
+    ]
+    match = r.diagnosis.get("signature_match") or {}
+    if match:
+        lines.append("signature match: " + ", ".join(f"{k} {_fmt(v)}" for k, v in match.items()))
+    evidence = r.diagnosis.get("evidence") or []
+    if evidence:
+        lines += [
+            "",
+            "| family | harmonic | expected (Hz) | found (Hz) | SNR (dB) |",
+            "|---|---|---|---|---|",
+        ]
+        for line in evidence[:MAX_EVIDENCE_LINES]:
+            lines.append(
+                f"| {line.get('family')} | {line.get('harmonic')} | "
+                f"{_fmt(line.get('expected_hz'))} | {_fmt(line.get('found_hz'))} | "
+                f"{_fmt(line.get('snr_db'))} |"
+            )
+        if len(evidence) > MAX_EVIDENCE_LINES:
+            lines.append(f"\n({len(evidence) - MAX_EVIDENCE_LINES} more lines)")
+    else:
+        lines.append("\nno significant fault lines.")
+    notes = r.diagnosis.get("notes") or []
+    if notes:
+        lines += ["", "notes: " + "; ".join(_escape(str(n)) for n in notes)]
+    lines.append("")
+    return lines
+
+
+def _confusion_table(confusion: dict[str, dict[str, int]]) -> list[str]:
+    out = ["| label \\ predicted | " + " | ".join(VERDICTS) + " | n |"]
+    out.append("|---" * (len(VERDICTS) + 2) + "|")
+    for label, row in confusion.items():
+        counts = [row.get(v, 0) for v in VERDICTS]
+        out.append(f"| {label} | " + " | ".join(str(c) for c in counts) + f" | {sum(counts)} |")
+    return out
+
+
+def _band(band: Any) -> str:
+    if not band or len(band) != 2 or None in band:
+        return "-"
+    return f"{band[0]:.0f}-{band[1]:.0f} Hz"
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return str(value)
+    if isinstance(value, float):
+        return f"{value:.3g}" if abs(value) < 1000 else f"{value:.0f}"
+    return _escape(str(value))
+
+
+def _escape(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt

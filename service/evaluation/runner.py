@@ -1,0 +1,241 @@
+"""Scoring one record: the task sent to an executor and the result it sends back.
+
+``RecordTask`` and ``RecordResult`` are plain frozen dataclasses of picklable values, and
+``run_task`` is a module-level function, so the same task runs in this process, in a
+``ProcessPoolExecutor`` worker or on a Dask worker with identical results.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import math
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from model.bearing import BearingGeometry
+from service.evaluation.dataset import RecordSpec
+
+# Diagnosis fields kept beside the DESIGN.md record fields (the report shows them).
+DIAGNOSIS_EXTRAS = (
+    "shaft_speed_hz",
+    "band_hz",
+    "fault_frequencies_hz",
+    "evidence",
+    "signature_match",
+    "notes",
+    "algorithm_version",
+)
+
+
+@dataclass(frozen=True)
+class RecordTask:
+    """Everything a worker needs to score one record.
+
+    ``content`` carries the file's bytes when the worker may not see the file system
+    (a remote Dask cluster); otherwise the worker reads ``path``.
+    """
+
+    index: int
+    spec: RecordSpec
+    model_matching: bool = True
+    content: bytes | None = None
+
+    def read_bytes(self) -> bytes:
+        return self.content if self.content is not None else Path(self.spec.path).read_bytes()
+
+
+@dataclass(frozen=True)
+class RecordResult:
+    """The outcome of one record: its prediction, or the error that stopped it."""
+
+    index: int
+    file: str
+    label: str
+    predicted: str | None
+    confidence: float | None
+    size_mm: float | None
+    size_interval_mm: tuple[float, float] | None
+    fs_hz: float | None = None
+    rpm: float | None = None
+    manifest: dict[str, Any] = field(default_factory=dict)
+    diagnosis: dict[str, Any] = field(default_factory=dict)
+    error: str | None = None
+    record_id: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None and self.predicted is not None
+
+    @property
+    def fault_size_mm(self) -> float | None:
+        value = self.manifest.get("fault_size_mm")
+        return None if value is None else float(value)
+
+    def to_dict(self) -> dict[str, Any]:
+        """DESIGN.md's record object, then the extras beside it."""
+        out: dict[str, Any] = {
+            "file": self.file,
+            "label": self.label,
+            "predicted": self.predicted,
+            "confidence": self.confidence,
+            "size_mm": self.size_mm,
+            "size_interval_mm": None
+            if self.size_interval_mm is None
+            else list(self.size_interval_mm),
+            "fs_hz": self.fs_hz,
+            "rpm": self.rpm,
+        }
+        out.update(self.manifest)
+        out.update({k: self.diagnosis[k] for k in DIAGNOSIS_EXTRAS if k in self.diagnosis})
+        if self.record_id is not None:
+            out["record_id"] = self.record_id
+        if self.error is not None:
+            out["error"] = self.error
+        return out
+
+    def same_prediction(self, other: RecordResult) -> bool:
+        """Same file, verdict, confidence and size (what executors must agree on)."""
+        return prediction_key(self) == prediction_key(other)
+
+
+def prediction_key(result: RecordResult) -> tuple[Any, ...]:
+    return (
+        result.file,
+        result.predicted,
+        result.confidence,
+        result.size_mm,
+        result.size_interval_mm,
+    )
+
+
+def content_hash(data: bytes) -> str:
+    """SHA-256 of a record file's bytes (hex)."""
+    return hashlib.sha256(data).hexdigest()
+
+
+def run_task(task: RecordTask) -> RecordResult:
+    """Decode and diagnose one record; any failure becomes the result's ``error``."""
+    spec = task.spec
+    try:
+        samples, fs_hz, rpm = decode_record(task.read_bytes(), spec)
+        diagnosis = _diagnose(
+            samples,
+            fs_hz=fs_hz,
+            geometry=spec.geometry,
+            rpm=rpm,
+            load_n=spec.load_n,
+            model_matching=task.model_matching,
+        )
+    except Exception as exc:  # one record's failure must not end the run
+        return error_result(task, f"{type(exc).__name__}: {exc}", detail=traceback.format_exc())
+    return result_from_diagnosis(task, diagnosis, fs_hz=fs_hz, rpm=rpm)
+
+
+def result_from_diagnosis(
+    task: RecordTask,
+    diagnosis: dict[str, Any],
+    *,
+    fs_hz: float | None,
+    rpm: float | None,
+    record_id: str | None = None,
+) -> RecordResult:
+    """Build the result from a Diagnosis JSON object (``to_dict()`` or the API's)."""
+    interval = diagnosis.get("size_interval_mm")
+    return RecordResult(
+        index=task.index,
+        file=task.spec.file,
+        label=task.spec.label,
+        predicted=diagnosis["verdict"],
+        confidence=_float_or_none(diagnosis.get("confidence")),
+        size_mm=_float_or_none(diagnosis.get("size_mm")),
+        size_interval_mm=None if interval is None else (float(interval[0]), float(interval[1])),
+        fs_hz=fs_hz,
+        rpm=rpm,
+        manifest=task.spec.describe(),
+        diagnosis={k: diagnosis[k] for k in DIAGNOSIS_EXTRAS if k in diagnosis},
+        record_id=record_id,
+    )
+
+
+def error_result(task: RecordTask, error: str, *, detail: str | None = None) -> RecordResult:
+    del detail  # kept for a future debug flag; the one-line error is what users read
+    return RecordResult(
+        index=task.index,
+        file=task.spec.file,
+        label=task.spec.label,
+        predicted=None,
+        confidence=None,
+        size_mm=None,
+        size_interval_mm=None,
+        fs_hz=task.spec.fs_hz,
+        rpm=task.spec.rpm,
+        manifest=task.spec.describe(),
+        error=error,
+    )
+
+
+def decode_record(data: bytes, spec: RecordSpec) -> tuple[Any, float, float]:
+    """Samples, fs (Hz) and rpm of a record: the manifest's values first, then the file's."""
+    samples, file_fs, file_rpm = _decode(data, spec)
+    fs_hz = spec.fs_hz if spec.fs_hz is not None else file_fs
+    rpm = spec.rpm if spec.rpm is not None else file_rpm
+    if fs_hz is None:
+        raise ValueError("no sampling rate: neither the manifest's fs nor the file gives one")
+    if rpm is None:
+        raise ValueError("no speed: neither the manifest's rpm nor the file gives one")
+    return samples, float(fs_hz), float(rpm)
+
+
+def _decode(data: bytes, spec: RecordSpec) -> tuple[Any, float | None, float | None]:
+    try:
+        from service.readers import decode_samples
+    except ImportError:  # the readers package is optional here: npz is read directly
+        decode_samples = None
+    if decode_samples is not None:
+        decoded = decode_samples(data, filename=Path(spec.file).name)
+        return decoded.samples, decoded.fs_hz, decoded.rpm
+    return _decode_npz(data)
+
+
+def _decode_npz(data: bytes) -> tuple[Any, float | None, float | None]:
+    import numpy as np
+
+    with np.load(io.BytesIO(data), allow_pickle=False) as archive:
+        samples = np.asarray(archive["signal"], dtype=np.float64).ravel()
+        fs = float(archive["fs"]) if "fs" in archive.files else None
+        rpm = float(archive["rpm"]) if "rpm" in archive.files else None
+    return samples, fs, rpm
+
+
+def _diagnose(
+    samples: Any,
+    *,
+    fs_hz: float,
+    geometry: BearingGeometry,
+    rpm: float,
+    load_n: float | None,
+    model_matching: bool,
+) -> dict[str, Any]:
+    try:
+        from model.diagnosis import diagnose
+    except ImportError:  # before model.diagnosis lists it
+        from model.diagnosis.classify import diagnose
+
+    return diagnose(
+        samples,
+        fs_hz=fs_hz,
+        geometry=geometry,
+        rpm=rpm,
+        load_n=load_n,
+        model_matching=model_matching,
+    ).to_dict()
+
+
+def _float_or_none(value: Any) -> float | None:
+    if value is None:
+        return None
+    out = float(value)
+    return out if math.isfinite(out) else None
