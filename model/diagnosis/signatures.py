@@ -769,7 +769,12 @@ def _pattern(
     k = np.arange(1, N_HARMONICS + 1)
 
     def amp(freqs: np.ndarray) -> np.ndarray:
-        return np.abs(np.exp(-2j * np.pi * np.outer(freqs, t)) @ weighted)
+        # Elementwise products, not a BLAS matrix-vector call: this is tiny, and a
+        # threaded BLAS on a busy machine costs more than the arithmetic.
+        phase = 2.0 * np.pi * np.outer(freqs, t)
+        return np.hypot(
+            (np.cos(phase) * weighted).sum(axis=1), (np.sin(phase) * weighted).sum(axis=1)
+        )
 
     carriers = amp(k * fault_hz)
     sides = 0.5 * (amp(k * fault_hz - modulation_hz) + amp(k * fault_hz + modulation_hz))
