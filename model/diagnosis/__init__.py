@@ -12,6 +12,7 @@ signatures, match, sizing
     the size estimate (owned by the signature work; see their docstrings).
 """
 
+from model.diagnosis.classify import diagnose
 from model.diagnosis.result import ALGORITHM_VERSION, VERDICTS, Diagnosis, EvidenceLine
 
-__all__ = ["ALGORITHM_VERSION", "VERDICTS", "Diagnosis", "EvidenceLine"]
+__all__ = ["ALGORITHM_VERSION", "VERDICTS", "Diagnosis", "EvidenceLine", "diagnose"]

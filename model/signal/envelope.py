@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft as sfft
-import scipy.signal as ssig
 
 from model.signal._filterbank import BandEnvelope, band_envelope, record_spectrum
 from model.signal._validate import band as check_band
@@ -79,9 +78,10 @@ def squared_envelope_spectrum(
     Notes
     -----
     The band is cut from the record's FFT, brought to base band (complex
-    envelope ``c(t)``), and ``SES(alpha) = 2 |FFT{w (|c|^2 - mean)}| / sum(w)`` (Hann ``w``). The band
-    filter is circular; the record edges (a few band time constants) are
-    discarded so the wrap-around transient does not leak into the spectrum.
+    envelope ``c(t)``), and ``SES(alpha) = 2 |FFT{w (|c|^2 - mean)}| / sum(w)``
+    with a Hann window ``w``. The band filter is circular; the record edges
+    (a few band time constants) are discarded so the wrap-around transient
+    does not leak into the spectrum.
 
     References
     ----------
@@ -132,22 +132,24 @@ _HANN_OVERLAP_CORR = 0.167
 
 
 def averaged_ses(env: BandEnvelope, *, segment_s: float) -> AveragedSES:
-    """Welch average of the squared envelope of ``env`` over segments of ``segment_s``."""
+    """Welch average of the squared envelope of ``env`` over segments of ``segment_s``.
+
+    Hann window, 50 % overlap, mean removed per segment; ``power`` in
+    (signal unit)^4, one-sided "spectrum" scaling (a line of amplitude ``a``
+    in the squared envelope gives ``a^2 / 2``).
+    """
     sq = np.abs(env.envelope) ** 2
     n = sq.size
     nper = int(min(max(round(segment_s * env.fs_hz), 16), n))
+    hop = max(nper // 2, 1)
+    n_seg = 1 + (n - nper) // hop
+    starts = np.arange(n_seg) * hop
+    segs = sq[starts[:, None] + np.arange(nper)[None, :]]
+    segs = segs - segs.mean(axis=1, keepdims=True)
+    w = np.hanning(nper)
     nfft = sfft.next_fast_len(nper, real=True)
-    noverlap = nper // 2
-    freq, power = ssig.welch(
-        sq,
-        fs=env.fs_hz,
-        window="hann",
-        nperseg=nper,
-        noverlap=noverlap,
-        nfft=nfft,
-        detrend="constant",
-        scaling="spectrum",
-    )
-    n_seg = max(1 + (n - nper) // (nper - noverlap), 1)
+    spec = sfft.rfft(segs * w, n=nfft, axis=-1)
+    power = (np.abs(spec) ** 2).mean(axis=0) * (2.0 / w.sum() ** 2)
+    freq = np.arange(power.size) * (env.fs_hz / nfft)
     dof = 2.0 * n_seg / (1.0 + 2.0 * _HANN_OVERLAP_CORR**2) if n_seg > 1 else 2.0
     return AveragedSES(frequency_hz=freq, power=power, dof=dof, band_hz=env.band_hz)

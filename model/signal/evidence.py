@@ -19,24 +19,31 @@ This module is the contract between the signal analysis and the diagnosis
     fundamental: BPFO, BPFI or 2 x BSF), ``found_fault_hz`` (fitted f*, within
     the slip tolerance), ``modulation_hz`` (0, f_r, FTF), ``band_hz`` (band of
     the envelope), ``harmonics`` (tuple of ``HarmonicLine``), ``statistic``
-    (sum of normalised powers of the counted lines), ``n_terms``, ``dof``,
+    (sum of the normalised powers R of the comb's terms), ``n_hits`` (terms
+    above the detection threshold), ``n_terms``, ``dof``,
     ``log10_p`` (log10 of the false-alarm probability, corrected for the search
     over slip, bands and families; 0 = no evidence, -10 = very strong),
-    ``significant`` (``log10_p <= log10 FALSE_ALARM_PROBABILITY``).
+    ``significant`` (``log10_p <= log10 FALSE_ALARM_PROBABILITY`` and, without
+    its strongest line, ``<= log10 ROBUST_P``).
     Helpers: ``amplitudes()`` shape (K,), ``snr_db()`` shape (K,),
     ``sideband_amplitudes()`` shape (K, 2M).
 
 Under noise only, each normalised power ``R = P / floor`` of the averaged SES
 follows ``chi2(dof) / dof``; a sum of ``n`` of them follows
-``Gamma(n dof / 2, 2 / dof)``. That is where ``log10_p`` comes from.
+``Gamma(n dof / 2, 2 / dof)``. That is where ``log10_p`` comes from; the
+search over slip positions and bands is paid for by Bonferroni. Because real
+spectra hold machine lines this law does not know, ``robust_log10_p`` gives
+the same probability with the strongest line removed: evidence must rest on
+more than one line. ``n_hits`` counts the lines above ``DETECTION_QUANTILE``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.ndimage as ndi
+import scipy.special as special
 import scipy.stats as sstats
 
 from model.errors import ParameterError
@@ -48,13 +55,17 @@ FAMILIES = ("outer", "inner", "ball")
 # A family is "significant" below this false-alarm probability per record and
 # family (after the search correction); a design choice, Neyman-Pearson style.
 FALSE_ALARM_PROBABILITY = 1e-3
+# Without its strongest line a family must still reach this probability.
+ROBUST_P = 0.01
 # Slip of the cage relative to kinematics: 1-2 % typical, up to ~5 %
 # (Randall & Antoni 2011; Patil et al. 2010 measured 4.5-5.6 % at light load).
 DEFAULT_SLIP_TOLERANCE = 0.02
+# A bin is a line above this quantile of its noise law chi2(dof)/dof.
+DETECTION_QUANTILE = 0.999
 # Bins of the moving median that estimates the local noise floor (odd).
 _FLOOR_BINS = 41
 # Half-width, in bins, of the neighbourhood in which a line is "coincident".
-_COINCIDENCE_BINS = 1.5
+_COINCIDENCE_BINS = 1.0
 
 
 @dataclass(frozen=True)
@@ -92,6 +103,7 @@ class FamilyEvidence:
     band_hz: tuple[float, float]
     harmonics: tuple[HarmonicLine, ...]
     statistic: float
+    n_hits: int
     n_terms: int
     dof: float
     log10_p: float
@@ -114,17 +126,29 @@ class FamilyEvidence:
 
 @dataclass(frozen=True)
 class NormalisedSES:
-    """An averaged SES divided by its local noise floor (mean 1 under noise)."""
+    """An averaged SES divided by its local noise floor (mean 1 under noise).
+
+    ``detected`` marks bins above the detection threshold; ``line_rate`` is the
+    share of detected bins up to ``max_frequency_hz`` (the empirical chance
+    that a comb term hits a line that is not its own).
+    """
 
     frequency_hz: np.ndarray
     power: np.ndarray
     ratio: np.ndarray
+    detected: np.ndarray
+    line_rate: float
     dof: float
     band_hz: tuple[float, float]
 
     @property
     def resolution_hz(self) -> float:
         return float(self.frequency_hz[1] - self.frequency_hz[0])
+
+
+def detection_ratio(dof: float) -> float:
+    """Normalised power above which a bin counts as a line (``DETECTION_QUANTILE``)."""
+    return float(sstats.chi2.ppf(DETECTION_QUANTILE, dof) / dof)
 
 
 def normalise_ses(ses: AveragedSES, *, max_frequency_hz: float) -> NormalisedSES:
@@ -154,10 +178,15 @@ def normalise_ses(ses: AveragedSES, *, max_frequency_hz: float) -> NormalisedSES
     ratio = power / floor
     # The DC region holds the envelope's mean leakage, not evidence.
     ratio[:2] = 1.0
+    detected = ratio > detection_ratio(ses.dof)
+    n_rate = max(min(int(f_max / df) + 1, n), 3)
+    rate = max(float(detected[2:n_rate].mean()), 1.0 - DETECTION_QUANTILE)
     return NormalisedSES(
         frequency_hz=ses.frequency_hz[:n],
         power=power,
         ratio=ratio,
+        detected=detected,
+        line_rate=rate,
         dof=ses.dof,
         band_hz=ses.band_hz,
     )
@@ -186,7 +215,7 @@ def search_family(
     fault_hz : float
         Kinematic fault frequency at the refined speed, Hz (> 0).
     shaft_speed_hz : float
-        Shaft speed f_r, Hz (> 0); lines within 1.5 bins of m * f_r are not
+        Shaft speed f_r, Hz (> 0); lines within one bin of m * f_r are not
         counted (a shaft line alone must not make a call).
     modulation_hz : float
         Sideband spacing, Hz (f_r inner, FTF ball); >= 0.
@@ -208,10 +237,11 @@ def search_family(
 
     Notes
     -----
-    ``S(f*) = sum_k [R(k f*) + sum_{m != 0} R(k f* + m f_m)]`` over the counted
-    terms (coincident terms count as their noise mean, 1). Under noise,
-    ``S ~ Gamma(n dof/2, 2/dof)``; ``p = n_grid * n_searches * P(S > s)`` with
-    ``n_grid`` the number of distinct comb positions (Bonferroni).
+    ``S(f*) = sum_k [R(k f*) + sum_{0<|m|<=M} R(k f* + m f_m)]``; terms within
+    one bin of a shaft harmonic count as their noise mean, 1. Under noise
+    ``S ~ Gamma(T dof/2, 2/dof)`` (T terms) and
+    ``p = n_grid * n_searches * P(S > s)`` with ``n_grid`` the number of
+    distinct comb positions (Bonferroni).
     """
     if family not in FAMILIES:
         raise ParameterError(f"family must be one of {FAMILIES}, got {family!r}")
@@ -244,22 +274,21 @@ def search_family(
     grid = np.arange(f0 * (1 - slip_tolerance), f0 * (1 + slip_tolerance) + step, step)
     freqs = grid[:, None] * term_k[None, :] + term_m[None, :] * modulation_hz
     idx = np.clip(np.rint(freqs / df).astype(int), 0, nses.ratio.size - 1)
-    ratio = nses.ratio[idx]
-    # Coincident with a shaft harmonic: counted at the noise mean.
+    # Coincident with a shaft harmonic: counted at its noise mean (a shaft line
+    # is no evidence of a fault).
     shaft_dist = np.abs(freqs - np.rint(freqs / fr) * fr)
     coincident = shaft_dist <= _COINCIDENCE_BINS * df
-    ratio = np.where(coincident, 1.0, ratio)
+    ratio = np.where(coincident, 1.0, nses.ratio[idx])
     stat = ratio.sum(axis=1)
     best = int(np.argmax(stat))
     n_terms = int(term_k.size)
-    shape = n_terms * nses.dof / 2.0
-    scale = 2.0 / nses.dof
+    n_hits = int((nses.detected[idx[best]] & ~coincident[best]).sum())
     n_grid = max(round(2 * slip_tolerance * f0 * k_max / df), 1)
-    log_sf = float(sstats.gamma.logsf(stat[best], shape, scale=scale))
+    log_sf = gamma_logsf(float(stat[best]), n_terms * nses.dof / 2.0, 2.0 / nses.dof)
     log10_p = min(0.0, (log_sf + np.log(n_grid * n_searches)) / np.log(10.0))
     f_star = float(grid[best])
     lines = _lines(nses, f_star, f0, ks, m_sb, modulation_hz, coincident[best], orders)
-    return FamilyEvidence(
+    ev = FamilyEvidence(
         family=family,
         fault_hz=f0,
         found_fault_hz=f_star,
@@ -267,11 +296,55 @@ def search_family(
         band_hz=nses.band_hz,
         harmonics=lines,
         statistic=float(stat[best]),
+        n_hits=n_hits,
         n_terms=n_terms,
         dof=nses.dof,
         log10_p=log10_p,
-        significant=log10_p <= np.log10(FALSE_ALARM_PROBABILITY),
+        significant=False,
     )
+    robust = log10_p <= np.log10(FALSE_ALARM_PROBABILITY) and robust_log10_p(ev) <= np.log10(
+        ROBUST_P
+    )
+    return replace(ev, significant=bool(robust))
+
+
+def gamma_logsf(x: float, shape: float, scale: float) -> float:
+    """``ln P(X > x)`` for ``X ~ Gamma(shape, scale)``, finite far in the tail.
+
+    Where the regularised incomplete gamma function underflows (strong lines),
+    the leading term of its asymptotic expansion,
+    ``(a - 1) ln z - z - ln Gamma(a)`` with ``z = x / scale``, takes over.
+    """
+    q = float(special.gammaincc(shape, x / scale))
+    if q > 1e-300:
+        return float(np.log(q))
+    z = x / scale
+    return float((shape - 1.0) * np.log(z) - z - special.gammaln(shape))
+
+
+def robust_log10_p(ev: FamilyEvidence) -> float:
+    """``log10_p`` of ``ev`` recomputed without its strongest counted line.
+
+    Evidence that vanishes when one line is removed rests on that line alone
+    (a machine line that happens to sit in the search window), so the
+    diagnosis ranks families by this value.
+    """
+    ratios = [10.0 ** (h.snr_db / 10.0) for h in ev.harmonics if not h.coincident]
+    ratios += [
+        10.0 ** (s.snr_db / 10.0) for h in ev.harmonics if not h.coincident for s in h.sidebands
+    ]
+    if ev.n_terms < 2 or not ratios or ev.log10_p >= 0.0:
+        return 0.0
+    shape = ev.n_terms * ev.dof / 2.0
+    scale = 2.0 / ev.dof
+    # The strongest reported peak may exceed its comb term (peaks are searched
+    # +/- 1 bin); never remove more than the statistic holds above its floor.
+    drop = min(max(ratios), ev.statistic - (ev.n_terms - 1))
+    full = gamma_logsf(ev.statistic, shape, scale)
+    reduced = gamma_logsf(ev.statistic - drop + 1.0, shape, scale)
+    # The same search correction as the full statistic.
+    correction = ev.log10_p * np.log(10.0) - full
+    return float(min(0.0, (reduced + correction) / np.log(10.0)))
 
 
 def _lines(
@@ -328,6 +401,7 @@ def _empty(family: str, f0: float, mod: float, nses: NormalisedSES) -> FamilyEvi
         band_hz=nses.band_hz,
         harmonics=(),
         statistic=0.0,
+        n_hits=0,
         n_terms=0,
         dof=nses.dof,
         log10_p=0.0,

@@ -1,0 +1,278 @@
+"""``diagnose``: one record in, one ``Diagnosis`` out.
+
+Pipeline
+--------
+1. Speed: ``refine_speed`` on the raw record (nominal flagged as fallback).
+2. Kinematics: FTF, BPFO, BPFI, BSF at the refined speed (``model.bearing``).
+3. Cepstral pre-whitening (the raw record was tried as a second view and
+   dropped: beats between its discrete lines look like envelope lines), then
+   every band of the 1/3-binary tree is searched
+   for three combs (``select_bands``): outer = BPFO harmonics; inner = BPFI
+   harmonics with +/- f_r sidebands; ball = 2 x BSF harmonics with +/- FTF
+   sidebands. Each family keeps its most significant band.
+4. Decision on the families' false-alarm probabilities (corrected for the
+   search over slip, bands and families):
+
+   * a family counts only if its evidence does not rest on one line: with its
+     strongest line removed it must still be significant at ``ROBUST_P``;
+     lines on a shaft harmonic never count (``search_family``);
+   * none significant -> ``healthy``, unless a family failed only the
+     one-line check -> ``no_call`` (weak evidence);
+   * one family, or one family ahead of the next significant one by
+     ``MARGIN_DECADES`` -> that family; otherwise ``no_call`` (contradictory),
+     unless model matching separates the two (score ratio >= ``MATCH_RATIO``).
+5. Model matching (``model_matching=True``): the simulated signature library
+   for this bearing, speed and load (``signatures``), a match score per
+   hypothesis (``match.score_signatures``) and the size with its 80 % interval
+   (``sizing.estimate_size``). Matching only breaks ties between significant
+   families; it never turns a healthy record faulty.
+
+Confidence
+----------
+``(1 - p_win) * (1 - 10^-(s_win - s_next))`` with ``s = -log10 p``: the
+probability that the winning family is not a false alarm, times the
+likelihood-ratio style margin over the runner-up. For ``healthy``,
+``1 - 10^-(s_threshold - s_max)``: how far the strongest family is below the
+threshold. A monotone mapping of the detection statistics, checked on
+synthetic records only (not calibrated on real data).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from model.diagnosis.result import ALGORITHM_VERSION, Diagnosis, EvidenceLine
+from model.errors import ParameterError
+from model.signal._validate import positive, signal_1d
+from model.signal.bandselect import BandScan, FamilySpec, select_bands
+from model.signal.evidence import (
+    DEFAULT_SLIP_TOLERANCE,
+    FALSE_ALARM_PROBABILITY,
+    ROBUST_P,
+    FamilyEvidence,
+    robust_log10_p,
+)
+from model.signal.speed import SpeedEstimate, refine_speed
+from model.signal.whitening import _prewhiten
+
+# Decades of false-alarm probability by which the winner must lead a second
+# significant family (a likelihood ratio of 10, "substantial" on Jeffreys' scale).
+MARGIN_DECADES = 1.0
+# A family that fails that check is reported just below the threshold.
+_BELOW = 1e-6
+# Match-score ratio that lets model matching settle a contradictory case.
+MATCH_RATIO = 2.0
+# Harmonics per comb (the first few, Randall & Antoni 2011); inner and ball
+# add +/- 1 sideband at each. The combs reach about 17 f_r, within a 750 Hz
+# band of a 12 kHz record at 1800 rpm.
+N_HARMONICS_OUTER = 3
+N_HARMONICS_MODULATED = 3
+# Relative slip search range widens by the speed uncertainty, up to the top of
+# the slip range seen in practice (~5 %, Patil et al. 2010); wider, the combs
+# of different families start to overlap.
+MAX_TOLERANCE = 0.05
+# Families searched and their sidebands per side.
+_SIDEBANDS = {"outer": 0, "inner": 1, "ball": 1}
+
+
+def diagnose(
+    samples: np.ndarray,
+    *,
+    fs_hz: float,
+    geometry: Any,
+    rpm: float,
+    load_n: float | None = None,
+    model_matching: bool = True,
+) -> Diagnosis:
+    """Diagnose one accelerometer record of a rolling-element bearing.
+
+    Parameters
+    ----------
+    samples : ndarray, shape (n,)
+        Acceleration on the bearing housing (any unit), n >= 256, at least
+        ~20 shaft revolutions for a useful answer.
+    fs_hz : float
+        Sampling rate, Hz, > 0.
+    geometry : BearingGeometry
+        The bearing (``model.bearing``).
+    rpm : float
+        Nominal shaft speed, rev/min, > 0 (refined from the signal, +/- 10 %).
+    load_n : float, optional
+        Radial load, N, > 0; unknown when None (signatures marginalise over it).
+    model_matching : bool
+        Use the simulated signature library (match scores, size).
+
+    Returns
+    -------
+    Diagnosis
+    """
+    fs = positive("fs_hz", fs_hz)
+    x = signal_1d("samples", samples, min_length=256)
+    nominal_hz = positive("rpm", rpm) / 60.0
+    if load_n is not None:
+        positive("load_n", load_n)
+    for attr in ("n_balls", "ball_diameter_m", "pitch_diameter_m"):
+        if not hasattr(geometry, attr):
+            raise ParameterError(f"geometry must be a BearingGeometry, got {geometry!r}")
+    if not isinstance(model_matching, bool):
+        raise ParameterError(f"model_matching must be a bool, got {model_matching!r}")
+
+    from model.bearing.kinematics import fault_frequencies
+
+    notes: list[str] = []
+    speed = refine_speed(x, fs_hz=fs, nominal_hz=nominal_hz)
+    if not speed.refined:
+        notes.append("no shaft-rate line found: nominal speed used")
+    fr = speed.shaft_speed_hz
+    ff = fault_frequencies(geometry, shaft_speed_hz=fr)
+    tol = min(DEFAULT_SLIP_TOLERANCE + 2.0 * speed.uncertainty_hz / fr, MAX_TOLERANCE)
+    specs = (
+        FamilySpec("outer", ff.bpfo_hz, 0.0, N_HARMONICS_OUTER, 0),
+        FamilySpec("inner", ff.bpfi_hz, fr, N_HARMONICS_MODULATED, 1),
+        FamilySpec("ball", 2.0 * ff.bsf_hz, ff.ftf_hz, N_HARMONICS_MODULATED, 1),
+    )
+    # Only the whitened record: the raw one's discrete machine lines beat with
+    # each other into envelope lines the noise law does not know (checked: the
+    # raw view raised false alarms on healthy records).
+    views = {"whitened": _prewhiten(x)}
+    scans = {
+        name: select_bands(v, fs_hz=fs, families=specs, shaft_speed_hz=fr, slip_tolerance=tol)
+        for name, v in views.items()
+    }
+    evidence, view_of = _best_per_family(scans)
+    # Bonferroni over the families and the two views as well.
+    n_searches = len(specs) * len(views)
+    sig = {f: _significance(ev, n_searches) for f, ev in evidence.items()}
+    scan = scans["whitened"]
+    matches = _match(evidence, geometry, fr, load_n) if model_matching else None
+    verdict, conf = _decide(sig, matches, notes)
+    if verdict in evidence:
+        notes.append(f"{verdict} evidence from the {view_of[verdict]} record")
+    return _assemble(verdict, conf, speed, ff, scan, evidence, sig, matches, model_matching, notes)
+
+
+def _best_per_family(
+    scans: dict[str, BandScan],
+) -> tuple[dict[str, FamilyEvidence], dict[str, str]]:
+    best: dict[str, FamilyEvidence] = {}
+    view_of: dict[str, str] = {}
+    for view, scan in scans.items():
+        for fam, ev in scan.evidence.items():
+            cur = best.get(fam)
+            if cur is None or (ev.log10_p, -ev.statistic) < (cur.log10_p, -cur.statistic):
+                best[fam] = ev
+                view_of[fam] = view
+    return best, view_of
+
+
+def _significance(ev: FamilyEvidence, n_searches: int) -> float:
+    """-log10 of the family's false-alarm probability over all searches.
+
+    Capped just below the threshold unless the evidence survives losing its
+    strongest line (``robust_log10_p`` at ``ROBUST_P``): one line is no call.
+    """
+    s = max(-(ev.log10_p + math.log10(n_searches)), 0.0)
+    threshold = -math.log10(FALSE_ALARM_PROBABILITY)
+    if s >= threshold and -(robust_log10_p(ev) + math.log10(n_searches)) < -math.log10(ROBUST_P):
+        return threshold - _BELOW
+    return s
+
+
+def _decide(sig: dict[str, float], matches: Any, notes: list[str]) -> tuple[str, float]:
+    threshold = -math.log10(FALSE_ALARM_PROBABILITY)
+    ranked = sorted(sig.items(), key=lambda kv: kv[1], reverse=True)
+    (best, s1), (second, s2) = ranked[0], ranked[1]
+    if s1 < threshold:
+        weak = [f for f, v in sig.items() if v == threshold - _BELOW]
+        if weak:
+            notes.append(f"{', '.join(weak)}: significant only through one line")
+            return "no_call", 0.5
+        return "healthy", 1.0 - 10.0 ** (-(threshold - s1))
+    p_win = 10.0 ** (-s1)
+    if s2 >= threshold and s1 - s2 < MARGIN_DECADES:
+        if matches is not None:
+            sc = matches.scores
+            a, b = sc.get(best, 0.0), sc.get(second, 0.0)
+            if max(a, b) > 0 and max(a, b) >= MATCH_RATIO * min(a, b):
+                win = best if a >= b else second
+                notes.append(f"{best} and {second} both present; signature match chose {win}")
+                return win, (1.0 - p_win) * (1.0 - min(a, b) / max(a, b))
+        notes.append(f"contradictory evidence: {best} and {second} both significant")
+        return "no_call", 1.0 - 10.0 ** (-(s1 - s2))
+    return best, (1.0 - p_win) * (1.0 - 10.0 ** (-(s1 - max(s2, 0.0))))
+
+
+def _match(
+    evidence: dict[str, FamilyEvidence], geometry: Any, fr: float, load_n: float | None
+) -> Any:
+    from model.diagnosis.match import score_signatures
+    from model.diagnosis.signatures import build_signature_library
+
+    library = build_signature_library(geometry, shaft_speed_hz=fr, load_n=load_n)
+    return score_signatures(evidence, library)
+
+
+def _assemble(
+    verdict: str,
+    conf: float,
+    speed: SpeedEstimate,
+    ff: Any,
+    scan: BandScan,
+    found: dict[str, FamilyEvidence],
+    sig: dict[str, float],
+    matches: Any,
+    model_matching: bool,
+    notes: list[str],
+) -> Diagnosis:
+    threshold = -math.log10(FALSE_ALARM_PROBABILITY)
+    evidence = tuple(
+        EvidenceLine(ev.family, h.harmonic, h.expected_hz, h.found_hz, h.snr_db)
+        for ev in found.values()
+        if sig[ev.family] >= threshold
+        for h in ev.harmonics
+        if not h.coincident
+    )
+    if verdict in found:
+        band = found[verdict].band_hz
+    else:
+        band = scan.kurtogram.best_band_hz
+    size_mm = None
+    size_iv = None
+    size_basis = ""
+    match_scores: dict[str, float] = {}
+    if matches is not None:
+        match_scores = dict(matches.scores)
+        match_scores["healthy"] = float(np.prod([1.0 - v for v in matches.scores.values()]))
+        if verdict in matches.matches:
+            from model.diagnosis.sizing import estimate_size
+
+            est = estimate_size(matches, hypothesis=verdict)
+            size_mm, size_iv, size_basis = est.size_mm, est.interval_mm, est.note
+    elif model_matching is False:
+        notes.append("model matching off: no signature scores, no size")
+    return Diagnosis(
+        verdict=verdict,
+        confidence=float(np.clip(conf, 0.0, 1.0)),
+        shaft_speed_hz=speed.shaft_speed_hz,
+        band_hz=(float(band[0]), float(band[1])),
+        fault_frequencies_hz={
+            "ftf_hz": ff.ftf_hz,
+            "bpfo_hz": ff.bpfo_hz,
+            "bpfi_hz": ff.bpfi_hz,
+            "bsf_hz": ff.bsf_hz,
+        },
+        evidence=evidence,
+        signature_match=match_scores,
+        size_mm=size_mm,
+        size_interval_mm=size_iv,
+        algorithm_version=ALGORITHM_VERSION,
+        shaft_speed_uncertainty_hz=speed.uncertainty_hz,
+        speed_refined=speed.refined,
+        significance={k: float(v) for k, v in sig.items()},
+        size_basis=size_basis,
+        model_matching=model_matching,
+        notes=tuple(notes),
+    )

@@ -1,0 +1,171 @@
+"""Band selection: every band of the kurtogram tree scored by periodicity.
+
+Kurtosis finds impulsiveness, not repetition at a fault rate, and is fooled by
+a single burst or by noise bursts at other rates. Following the idea of the
+IESFOgram (Mauricio, Smith, Randall, Antoni, Gryllias, MSSP 144 (2020)), each
+band of the 1/3-binary tree is also demodulated and its averaged squared
+envelope spectrum is searched for each candidate family's harmonic comb; the
+band where a family is most significant is that family's band. Because the
+search runs over all bands, each family's false-alarm probability is
+corrected for the number of bands searched (``n_searches``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from model.errors import ParameterError
+from model.signal._filterbank import band_envelope, record_spectrum
+from model.signal._validate import positive, signal_1d
+from model.signal.envelope import averaged_ses
+from model.signal.evidence import (
+    _FLOOR_BINS,
+    DEFAULT_SLIP_TOLERANCE,
+    FAMILIES,
+    FamilyEvidence,
+    normalise_ses,
+    search_family,
+)
+from model.signal.kurtogram import DEFAULT_MAX_LEVEL, Kurtogram, envelope_kurtosis, tree_bands
+
+# Averaging segment, in shaft revolutions: at least 8 (resolution f_r / 8 keeps
+# the +/- f_r sidebands 8 bins from their carrier), at most 64 (f_r / 64: a
+# fault line 1-2 % of an order away from a shaft harmonic, as BPFO = 3.05 f_r
+# of the 6203 with slip, is still more than one bin from it), and otherwise a
+# quarter of the record so that ~7 half-overlapping averages fix the noise law.
+MIN_SEGMENT_REVOLUTIONS = 8.0
+MAX_SEGMENT_REVOLUTIONS = 64.0
+_SEGMENTS_PER_RECORD = 4.0
+
+
+@dataclass(frozen=True)
+class FamilySpec:
+    """What to look for: a fault family's comb and its modulation."""
+
+    family: str
+    fault_hz: float
+    modulation_hz: float = 0.0
+    n_harmonics: int = 3
+    n_sidebands: int = 0
+
+    def reach_hz(self, slip_tolerance: float) -> float:
+        """Highest cyclic frequency the comb touches, Hz."""
+        return self.n_harmonics * self.fault_hz * (1 + slip_tolerance) + (
+            self.n_sidebands * self.modulation_hz
+        )
+
+
+@dataclass(frozen=True)
+class BandScan:
+    """Outcome of ``select_bands``.
+
+    Attributes
+    ----------
+    kurtogram : Kurtogram
+        Kurtosis of every band scanned.
+    log10_p : ndarray, shape (n_bands, n_families)
+        Corrected false-alarm probability (log10) of each family in each band.
+    families : tuple of str
+        Column order of ``log10_p``.
+    evidence : dict of str to FamilyEvidence
+        Each family's evidence in its best band.
+    segment_s : float
+        Averaging segment of the SES, s.
+    """
+
+    kurtogram: Kurtogram
+    log10_p: np.ndarray
+    families: tuple[str, ...]
+    evidence: dict[str, FamilyEvidence]
+    segment_s: float
+
+
+def segment_length_s(duration_s: float, shaft_speed_hz: float) -> float:
+    """SES averaging segment for a record of ``duration_s`` at ``shaft_speed_hz``, s."""
+    revs = duration_s * shaft_speed_hz / _SEGMENTS_PER_RECORD
+    revs = float(np.clip(revs, MIN_SEGMENT_REVOLUTIONS, MAX_SEGMENT_REVOLUTIONS))
+    return revs / shaft_speed_hz
+
+
+def select_bands(
+    samples: np.ndarray,
+    *,
+    fs_hz: float,
+    families: Sequence[FamilySpec],
+    shaft_speed_hz: float,
+    slip_tolerance: float = DEFAULT_SLIP_TOLERANCE,
+    max_level: int = DEFAULT_MAX_LEVEL,
+) -> BandScan:
+    """Scan the 1/3-binary tree and find each family's most significant band.
+
+    Parameters
+    ----------
+    samples : ndarray, shape (n,)
+        Record (usually pre-whitened), n >= 256.
+    fs_hz : float
+        Sampling rate, Hz, > 0.
+    families : sequence of FamilySpec
+        The combs to search (unique families from ``FAMILIES``).
+    shaft_speed_hz : float
+        Shaft speed, Hz, > 0 (sets the SES segment and the shaft-line guard).
+    slip_tolerance : float
+        Relative search range of each fault frequency, (0, 0.2].
+    max_level : int
+        Deepest binary level of the tree, 0-12.
+
+    Returns
+    -------
+    BandScan
+
+    Notes
+    -----
+    Bands narrower than the widest comb's reach (plus half the noise-floor
+    window) are not built: the SES of a band only reaches its width.
+    """
+    fs = positive("fs_hz", fs_hz)
+    x = signal_1d("samples", samples, min_length=256)
+    fr = positive("shaft_speed_hz", shaft_speed_hz)
+    specs = tuple(families)
+    names = tuple(s.family for s in specs)
+    if not specs or len(set(names)) != len(names) or not set(names) <= set(FAMILIES):
+        raise ParameterError(f"families must be unique members of {FAMILIES}, got {names!r}")
+    if not 0.0 < slip_tolerance <= 0.2:
+        raise ParameterError(f"slip_tolerance must be in (0, 0.2], got {slip_tolerance!r}")
+    seg_s = segment_length_s(x.size / fs, fr)
+    reach = max(s.reach_hz(slip_tolerance) for s in specs)
+    need = reach + (_FLOOR_BINS // 2 + 2) / seg_s
+    if need > fs / 2:
+        raise ParameterError(f"fs_hz = {fs:g} is too low for fault combs reaching {need:.1f} Hz")
+    bands = list(tree_bands(fs, min_bandwidth_hz=need, max_level=max_level))
+    spec = record_spectrum(x, fs)
+    kurt = np.empty(len(bands))
+    logp = np.zeros((len(bands), len(specs)))
+    best: dict[str, FamilyEvidence] = {}
+    for i, (_lv, lo, hi) in enumerate(bands):
+        env = band_envelope(spec, (lo, hi))
+        kurt[i] = envelope_kurtosis(env)
+        nses = normalise_ses(averaged_ses(env, segment_s=seg_s), max_frequency_hz=reach)
+        for j, fam in enumerate(specs):
+            ev = search_family(
+                nses,
+                family=fam.family,
+                fault_hz=fam.fault_hz,
+                shaft_speed_hz=fr,
+                modulation_hz=fam.modulation_hz,
+                n_harmonics=fam.n_harmonics,
+                n_sidebands=fam.n_sidebands,
+                slip_tolerance=slip_tolerance,
+                n_searches=len(bands),
+            )
+            logp[i, j] = ev.log10_p
+            cur = best.get(fam.family)
+            if cur is None or (ev.log10_p, -ev.statistic) < (cur.log10_p, -cur.statistic):
+                best[fam.family] = ev
+    arr = np.array(bands)
+    kg = Kurtogram(
+        level=arr[:, 0], band_lo_hz=arr[:, 1], band_hi_hz=arr[:, 2], kurtosis=kurt, fs_hz=fs
+    )
+    return BandScan(kurtogram=kg, log10_p=logp, families=names, evidence=best, segment_s=seg_s)

@@ -1,0 +1,144 @@
+"""diagnose: known answers on synthetic records, shaft-line guard, speed error, validation."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from bcm_synthetic import fault_orders_of, impulse_train_record
+
+from model.bearing import get_bearing
+from model.diagnosis import ALGORITHM_VERSION, Diagnosis, diagnose
+from model.errors import ParameterError
+
+FS = 12_000.0
+# Stated detection limit: impulsive part 15 dB below the white noise (0-6 kHz).
+SNR_DB = -15.0
+BEARINGS = ("6205-2RS JEM SKF", "6203-2RS JEM SKF")
+
+
+def _fault_record(rng, bearing: str, rpm: float, family: str, snr_db: float = SNR_DB):
+    fr = rpm / 60.0
+    orders = fault_orders_of(bearing)
+    # Slip: the cage lags, so BPFO falls and BPFI rises against kinematics.
+    rate = orders[family] * fr * (0.99 if family == "outer" else 1.005)
+    return impulse_train_record(
+        rng,
+        fs_hz=FS,
+        duration_s=10.0,
+        rate_hz=rate,
+        snr_db=snr_db,
+        modulation_hz=fr if family == "inner" else 0.0,
+        modulation_depth=0.8,
+        jitter=0.01,
+    )
+
+
+@pytest.mark.parametrize("bearing", BEARINGS)
+@pytest.mark.parametrize("rpm", [900.0, 1800.0])
+@pytest.mark.parametrize("family", ["outer", "inner"])
+def test_impulse_train_in_noise_is_diagnosed(rng, bearing: str, rpm: float, family: str) -> None:
+    x = _fault_record(rng, bearing, rpm, family)
+    d = diagnose(x, fs_hz=FS, geometry=get_bearing(bearing), rpm=rpm, model_matching=False)
+    assert d.verdict == family
+    assert d.confidence > 0.9
+    lines = [e for e in d.evidence if e.family == family]
+    assert len(lines) >= 2
+    key = "bpfo_hz" if family == "outer" else "bpfi_hz"
+    for e in lines:
+        assert abs(e.found_hz - e.harmonic * d.fault_frequencies_hz[key]) < 0.05 * e.expected_hz
+
+
+@pytest.mark.parametrize("bearing", BEARINGS)
+def test_plain_noise_is_healthy(rng, bearing: str) -> None:
+    d = diagnose(
+        rng.standard_normal(int(FS * 10)),
+        fs_hz=FS,
+        geometry=get_bearing(bearing),
+        rpm=1750.0,
+        model_matching=False,
+    )
+    assert d.verdict == "healthy"
+    assert d.evidence == ()
+
+
+def test_impulse_train_at_a_shaft_harmonic_is_no_fault(rng) -> None:
+    # 3 f_r is 1.7 % from the 6203's BPFO (3.053 f_r): inside the slip range,
+    # but every line is a shaft harmonic.
+    fr = 30.0
+    x = impulse_train_record(
+        rng, fs_hz=FS, duration_s=10.0, rate_hz=3 * fr, snr_db=-8.0, jitter=0.0
+    )
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing("6203-2RS JEM SKF"), rpm=60 * fr, model_matching=False
+    )
+    assert d.verdict in ("healthy", "no_call")
+
+
+@pytest.mark.parametrize("offset", [-0.05, 0.05])
+def test_nominal_speed_five_percent_off(rng, offset: float) -> None:
+    bearing = "6205-2RS JEM SKF"
+    rpm_true = 1730.0
+    fr = rpm_true / 60.0
+    x = _fault_record(rng, bearing, rpm_true, "inner")
+    t = np.arange(x.size) / FS
+    # Shaft lines (unbalance, misalignment) as on any running machine.
+    for h, a in ((1, 0.4), (2, 0.2), (3, 0.1)):
+        x = x + a * x.std() * np.sin(2 * np.pi * h * fr * t)
+    d = diagnose(
+        x,
+        fs_hz=FS,
+        geometry=get_bearing(bearing),
+        rpm=rpm_true * (1 + offset),
+        model_matching=False,
+    )
+    assert d.speed_refined
+    assert abs(d.shaft_speed_hz - fr) / fr < 0.005
+    assert d.verdict == "inner"
+
+
+def test_diagnosis_to_dict_is_json_safe(rng) -> None:
+    x = _fault_record(rng, BEARINGS[0], 1800.0, "outer", snr_db=-10.0)
+    d = diagnose(x, fs_hz=FS, geometry=get_bearing(BEARINGS[0]), rpm=1800.0, model_matching=False)
+    assert isinstance(d, Diagnosis)
+    out = json.loads(json.dumps(d.to_dict(), allow_nan=False))
+    for key in (
+        "verdict",
+        "confidence",
+        "shaft_speed_hz",
+        "band_hz",
+        "fault_frequencies_hz",
+        "evidence",
+        "signature_match",
+        "size_mm",
+        "size_interval_mm",
+        "algorithm_version",
+    ):
+        assert key in out
+    assert out["algorithm_version"] == ALGORITHM_VERSION
+    assert set(out["evidence"][0]) == {"family", "harmonic", "expected_hz", "found_hz", "snr_db"}
+    assert 0.0 <= out["confidence"] <= 1.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"fs_hz": 0.0}, "fs_hz"),
+        ({"rpm": -5.0}, "rpm"),
+        ({"load_n": -1.0}, "load_n"),
+        ({"geometry": "6205"}, "geometry"),
+        ({"model_matching": "yes"}, "model_matching"),
+    ],
+)
+def test_diagnose_rejects_bad_arguments(kwargs: dict, match: str) -> None:
+    args = {"fs_hz": FS, "geometry": get_bearing(BEARINGS[0]), "rpm": 1800.0} | kwargs
+    with pytest.raises(ParameterError, match=match):
+        diagnose(np.ones(12_000), **args)
+
+
+def test_diagnose_rejects_nan_samples() -> None:
+    x = np.ones(12_000)
+    x[5] = np.inf
+    with pytest.raises(ParameterError, match="samples"):
+        diagnose(x, fs_hz=FS, geometry=get_bearing(BEARINGS[0]), rpm=1800.0)
