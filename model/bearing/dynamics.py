@@ -22,19 +22,22 @@ load zone.
 Two forms of the same right-hand side live here: :func:`equations_of_motion`, a plain
 numpy function for reference integrators (``scipy.integrate.solve_ivp``) and tests, and
 the numba kernel behind :func:`integrate_batch`, a fixed-step classical RK4 that runs
-many parameter sets in one call (in parallel over parameter sets).
+many parameter sets in one call, in parallel threads over parameter sets.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 import numpy.typing as npt
 
+from model.bearing import _validate as check
 from model.bearing.contact import ball_contact_forces
 from model.errors import ParameterError, SimulationError
 
@@ -229,11 +232,12 @@ def _slope(x, vx, y, vy, kx, kvx, ky, kvy, a, frame, ctx):
     return vxs, axs, vys, ays
 
 
-@numba.njit(cache=True, parallel=True)
-def _integrate_kernel(params, modes, n_balls, state0, dt, n_sub, n_skip, out):
-    n_cases = params.shape[0]
+# nogil lets threads run parallel sets; numba's own parallel=True would double the
+# compile time (~20 s of CPU instead of ~9 s) for the same speed-up.
+@numba.njit(cache=True, nogil=True)
+def _integrate_kernel(cases, params, modes, n_balls, state0, dt, n_sub, n_skip, out):
     n_out = out.shape[2]
-    for case in numba.prange(n_cases):
+    for case in cases:
         p = params[case]
         mode = modes[case]
         z = n_balls[case]
@@ -279,6 +283,7 @@ def integrate_batch(
     steps_per_sample: npt.ArrayLike,
     skip_steps: npt.ArrayLike,
     n_samples: int,
+    n_threads: int | None = None,
 ) -> FloatArray:
     """Integrate many parameter sets with fixed-step RK4 in one compiled call.
 
@@ -295,6 +300,8 @@ def integrate_batch(
         Steps before the first output sample (the transient), >= 0.
     n_samples : int
         Output samples per set, >= 1.
+    n_threads : int or None
+        Threads that share the sets, >= 1; default one per CPU core.
 
     Returns
     -------
@@ -331,11 +338,22 @@ def integrate_batch(
         )
     if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < 1:
         raise ParameterError(f"n_samples must be an integer >= 1, got {n_samples!r}")
+    if n_threads is not None:
+        check.integer("n_threads", n_threads, minimum=1)
     rows = np.ascontiguousarray(np.stack([p.as_row() for p in params]))
     modes = np.array([p.defect_mode for p in params], dtype=np.int64)
     n_balls = np.array([p.n_balls for p in params], dtype=np.int64)
     out = np.empty((n, 4, int(n_samples)))
-    _integrate_kernel(rows, modes, n_balls, state0, dt, n_sub, n_skip, out)
+    workers = min(n, os.cpu_count() or 1) if n_threads is None else min(n, n_threads)
+    # Interleaved shares balance sets of different cost (speeds) across threads.
+    shares = [np.arange(i, n, workers, dtype=np.int64) for i in range(workers)]
+    args = (rows, modes, n_balls, state0, dt, n_sub, n_skip, out)
+    if workers == 1:
+        _integrate_kernel(shares[0], *args)
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for future in [pool.submit(_integrate_kernel, share, *args) for share in shares]:
+                future.result()
     if not np.all(np.isfinite(out)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(out), axis=(1, 2)))[0])
         raise SimulationError(f"integration diverged for parameter set {bad}: {params[bad]!r}")

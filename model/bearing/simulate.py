@@ -377,6 +377,7 @@ def simulate_batch(
     max_step_deg: float = PATIL_STEP_DEG,
     max_step_s: float | None = None,
     initial_state: str | npt.ArrayLike = "equilibrium",
+    n_threads: int | None = None,
 ) -> list[SimulationResult]:
     """Simulate many cases of one bearing in one compiled, parallel call.
 
@@ -401,6 +402,9 @@ def simulate_batch(
     initial_state : "equilibrium", "paper" or array_like shape (4,)
         Start at rest in static equilibrium, at the paper's x0 = y0 = 1 um, or at the
         given (x, x', y, y') in SI.
+    n_threads : int or None
+        Threads sharing the cases, >= 1; default one per CPU core. Results do not
+        depend on it.
 
     Returns
     -------
@@ -434,6 +438,8 @@ def simulate_batch(
     check.instance("finite_ball", finite_ball, bool)
     step_deg = check.positive("max_step_deg", max_step_deg)
     step_s = None if max_step_s is None else check.positive("max_step_s", max_step_s)
+    if n_threads is not None:
+        check.integer("n_threads", n_threads, minimum=1)
 
     params = [dynamics_parameters(geometry, case, finite_ball=finite_ball) for case in cases]
     states = np.stack([_initial_state(geometry, p, initial_state) for p in params])
@@ -460,6 +466,7 @@ def simulate_batch(
         steps_per_sample=subs,
         skip_steps=skips,
         n_samples=n_samples,
+        n_threads=n_threads,
     )
     results = []
     for i, (case, p) in enumerate(zip(cases, params, strict=True)):
@@ -495,7 +502,7 @@ def simulate_response(
     case : SimulationCase
     **options
         ``duration_s``, ``fs_hz``, ``transient_s``, ``finite_ball``, ``max_step_deg``,
-        ``max_step_s``, ``initial_state`` as in :func:`simulate_batch`.
+        ``max_step_s``, ``initial_state``, ``n_threads`` as in :func:`simulate_batch`.
 
     Returns
     -------
@@ -515,6 +522,7 @@ def simulate_response(
         "max_step_deg",
         "max_step_s",
         "initial_state",
+        "n_threads",
     }
     if unknown:
         raise ParameterError(f"unknown options {sorted(unknown)!r}")

@@ -129,6 +129,9 @@ def test_runs_are_bit_reproducible_and_batch_independent(
         assert np.array_equal(first.acceleration_x, second.acceleration_x)
         assert np.array_equal(first.displacement_y, second.displacement_y)
     assert np.array_equal(batch[1].acceleration_x, alone.acceleration_x)
+    serial = simulate_batch(paper_bearing, cases, duration_s=0.3, n_threads=1)
+    for threaded, single in zip(batch, serial, strict=True):
+        assert np.array_equal(threaded.displacement_x, single.displacement_x)
 
 
 def test_batch_may_mix_speeds(paper_bearing: BearingGeometry) -> None:
@@ -164,6 +167,7 @@ PARAMS = DynamicsParameters(3.0, 200.0, 100.0, 8e9, 0.0, 7, 46.5)
         ({"skip_steps": [-1]}, "skip_steps"),
         ({"n_samples": 0}, "n_samples"),
         ({"n_samples": 2.5}, "n_samples"),
+        ({"n_threads": 0}, "n_threads"),
     ],
 )
 def test_integrate_batch_rejects_invalid_arguments(args: dict[str, object], match: str) -> None:

@@ -77,6 +77,7 @@ def test_case_rejects_invalid_fields(kwargs: dict[str, object], match: str) -> N
         ({"initial_state": [0.0, 0.0]}, "initial_state"),
         ({"initial_state": [math.nan, 0.0, 0.0, 0.0]}, "initial_state"),
         ({"timestep": 1e-6}, "timestep"),
+        ({"n_threads": 0}, "n_threads"),
     ],
 )
 def test_simulate_rejects_invalid_options(
