@@ -27,12 +27,44 @@ class Settings(BaseSettings):
         default=REPO_ROOT / "migrations", description="Alembic script directory."
     )
     log_level: str = Field(default="info", description="uvicorn / service log level.")
+    # records: limits and validation
+    max_body_bytes: int = Field(
+        default=256 * 1024 * 1024,
+        ge=1024,
+        description="Largest request body POST /v1/records accepts, bytes (else 413).",
+    )
+    max_json_bytes: int = Field(
+        default=16 * 1024 * 1024,
+        ge=1024,
+        description="Largest JSON record body, bytes (else 413): JSON is for small records.",
+    )
+    max_samples: int = Field(
+        default=20_000_000, ge=1, description="Most samples in one record (else 413)."
+    )
+    min_record_s: float = Field(
+        default=1.0, ge=0, description="Shortest record accepted for a diagnosis, s (else 422)."
+    )
+    min_rpm: float = Field(default=1.0, gt=0, description="Lowest shaft speed accepted, rpm.")
+    max_rpm: float = Field(default=60_000.0, gt=0, description="Highest shaft speed accepted, rpm.")
+    max_fs_hz: float = Field(
+        default=10_000_000.0, gt=0, description="Highest sampling rate accepted, Hz."
+    )
+    diagnose_on_ingest: bool = Field(
+        default=True,
+        description="Diagnose each record in its POST (else it is stored with diagnosis "
+        "pending, to be diagnosed by POST /v1/records/{id}/diagnoses).",
+    )
     # diagnoses, spectra, simulations
     max_simulation_s: float = Field(
         default=2.0, gt=0, description="Longest simulated record POST /v1/simulations runs, s."
     )
     max_simulation_fs_hz: float = Field(
         default=100_000.0, gt=0, description="Highest sampling rate of a simulated record, Hz."
+    )
+    max_simulation_steps: int = Field(
+        default=2_000_000,
+        ge=1000,
+        description="Most RK4 steps one simulation may take (about 5 s of CPU per million).",
     )
     max_spectrum_points: int = Field(
         default=4096,

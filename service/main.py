@@ -5,11 +5,13 @@ from __future__ import annotations
 from fastapi import APIRouter, FastAPI
 
 from service import __doc__ as service_doc
+from service.assets.router import router as assets_router
 from service.bearings.router import router as bearings_router
 from service.config import Settings, get_settings
 from service.db import make_engine
 from service.errors import install_error_handlers
 from service.health.router import router as health_router
+from service.records.router import router as records_router
 
 API_VERSION = "0.1.0"
 
@@ -35,4 +37,6 @@ def _v1_router() -> APIRouter:
     """Every ``/v1`` route; each takes ``ReadPrincipal`` or ``WritePrincipal`` (API key)."""
     v1 = APIRouter(prefix="/v1")
     v1.include_router(bearings_router)
+    v1.include_router(assets_router)
+    v1.include_router(records_router)
     return v1

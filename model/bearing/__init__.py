@@ -38,6 +38,7 @@ from model.bearing.contact import (
 )
 from model.bearing.dynamics import (
     DynamicsParameters,
+    ball_angles,
     defect_gap,
     equations_of_motion,
     integrate_batch,
@@ -68,6 +69,7 @@ __all__ = [
     "SimulationCase",
     "SimulationResult",
     "amplitude_spectrum",
+    "ball_angles",
     "ball_contact_forces",
     "contact_ellipticity",
     "defect_gap",

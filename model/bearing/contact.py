@@ -305,9 +305,16 @@ def ball_contact_forces(
     Notes
     -----
     delta_i = x cos(theta_i) + y sin(theta_i) - C_r - gap_i (Patil et al. 2010).
-    Arguments are not validated: this is the inner-loop form used by the statics, the
-    tests and the reference integrator.
+    Only the scalar arguments are checked (this is the inner loop of the statics and of
+    the reference integrator); non-finite arrays give non-finite forces.
+
+    Raises
+    ------
+    ParameterError
+        If ``load_deflection_factor_n_m15`` is not > 0 or ``clearance_m`` not >= 0.
     """
+    check.positive("load_deflection_factor_n_m15", load_deflection_factor_n_m15)
+    check.non_negative("clearance_m", clearance_m)
     cos_t, sin_t = np.cos(ball_angles_rad), np.sin(ball_angles_rad)
     x = np.asarray(displacement_x_m, dtype=float)[..., None]
     y = np.asarray(displacement_y_m, dtype=float)[..., None]

@@ -99,6 +99,20 @@ class DynamicsParameters:
     defect_width_rad: float = 0.0
     defect_depth_m: float = 0.0
 
+    def __post_init__(self) -> None:
+        check.positive("mass_kg", self.mass_kg)
+        check.non_negative("damping_n_s_per_m", self.damping_n_s_per_m)
+        check.positive("load_n", self.load_n)
+        check.positive("load_deflection_factor_n_m15", self.load_deflection_factor_n_m15)
+        check.non_negative("clearance_m", self.clearance_m)
+        check.integer("n_balls", self.n_balls, minimum=3)
+        for name in ("cage_speed_rad_s", "cage_phase_rad", "defect_rate_rad_s", "defect_phase_rad"):
+            check.real(name, getattr(self, name))
+        if self.defect_mode not in (DEFECT_NONE, DEFECT_RACE, DEFECT_BALL):
+            raise ParameterError(f"defect_mode must be 0, 1 or 2, got {self.defect_mode!r}")
+        check.non_negative("defect_width_rad", self.defect_width_rad)
+        check.non_negative("defect_depth_m", self.defect_depth_m)
+
     def as_row(self) -> FloatArray:
         """The float fields in the order the compiled kernel reads them."""
         return np.array(
@@ -119,7 +133,14 @@ class DynamicsParameters:
 
 
 def ball_angles(time_s: float | FloatArray, params: DynamicsParameters) -> FloatArray:
-    """Ball angles theta_i at time(s) t, rad, shape (..., Z)."""
+    """Ball angles theta_i at time(s) t, rad, shape (..., Z).
+
+    Raises
+    ------
+    ParameterError
+        If ``params`` is not a DynamicsParameters.
+    """
+    check.instance("params", params, DynamicsParameters)
     offsets = 2.0 * np.pi * np.arange(params.n_balls) / params.n_balls
     t = np.asarray(time_s, dtype=float)[..., None]
     return params.cage_speed_rad_s * t + params.cage_phase_rad + offsets
@@ -137,7 +158,13 @@ def defect_gap(time_s: float | FloatArray, params: DynamicsParameters) -> FloatA
     Returns
     -------
     ndarray, shape (..., Z)
+
+    Raises
+    ------
+    ParameterError
+        If ``params`` is not a DynamicsParameters.
     """
+    check.instance("params", params, DynamicsParameters)
     z = params.n_balls
     t = np.asarray(time_s, dtype=float)[..., None]
     shape = (*t.shape[:-1], z)
@@ -174,7 +201,15 @@ def equations_of_motion(time_s: float, state: FloatArray, params: DynamicsParame
     -----
     The equations of the module docstring; the signature fits
     ``scipy.integrate.solve_ivp(fun, ..., args=(params,))``.
+
+    Raises
+    ------
+    ParameterError
+        If ``params`` is not a DynamicsParameters or ``state`` does not hold 4 values.
     """
+    check.instance("params", params, DynamicsParameters)
+    if np.shape(state) != (4,):
+        raise ParameterError(f"state must have shape (4,), got {np.shape(state)}")
     x, vx, y, vy = state
     _, fx, fy = ball_contact_forces(
         x,

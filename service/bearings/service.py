@@ -161,8 +161,7 @@ def create_bearing(session: Session, org_id: uuid.UUID, payload: BearingCreate) 
         raise Unprocessable(f"invalid bearing geometry: {exc}") from exc
     session.add(row)
     try:
-        with session.begin_nested():
-            session.flush()
+        session.flush()
     except IntegrityError as exc:
         raise Conflict(f"your organization already has a bearing named {name!r}") from exc
     return _read(geometry, row=row)

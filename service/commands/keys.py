@@ -9,12 +9,16 @@ from typing import Any
 def _create(args: argparse.Namespace) -> int:
     from service.auth.service import create_key
     from service.config import get_settings
-    from service.db import get_engine, migrate, session_scope
+    from service.db import make_engine, migrate, session_scope
 
     url = get_settings().database_url
     migrate(url)
-    with session_scope(get_engine(url)) as session:
-        created = create_key(session, organization=args.org, role=args.role, name=args.name)
+    engine = make_engine(url)
+    try:
+        with session_scope(engine) as session:
+            created = create_key(session, organization=args.org, role=args.role, name=args.name)
+    finally:
+        engine.dispose()
     # stdout only, never a logger: the key exists nowhere else
     print(f"organization: {created.organization_name} ({created.organization_id})")
     print(f"role: {created.role}")

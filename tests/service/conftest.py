@@ -18,6 +18,46 @@ def bearer(key: str) -> dict[str, str]:
     return {"Authorization": f"Bearer {key}"}
 
 
+def add_diagnosis_row(app, record_id: str, verdict: str, created_at=None) -> None:  # type: ignore[no-untyped-def]
+    """Store a diagnosis of a record directly (no engine run), as a re-run would."""
+    import uuid
+    from datetime import UTC, datetime
+
+    from service.db import session_scope
+    from service.orm.diagnoses import Diagnosis
+    from service.orm.records import Record
+
+    with session_scope(app.state.engine) as session:
+        record = session.get(Record, uuid.UUID(record_id))
+        assert record is not None
+        session.add(
+            Diagnosis(
+                record_id=record.id,
+                organization_id=record.organization_id,
+                point_id=record.point_id,
+                asset_id=record.asset_id,
+                measured_at=record.measured_at,
+                verdict=verdict,
+                confidence=0.9,
+                fault_frequencies_hz={},
+                evidence=[],
+                signature_match={},
+                details={},
+                algorithm_version="test",
+                parameters={
+                    "load_n": record.load_n,
+                    "load_source": "unknown",
+                    "model_matching": False,
+                    "bearing": record.bearing_name,
+                    "rpm": record.rpm,
+                    "fs_hz": record.fs_hz,
+                    "n_samples": record.n_samples,
+                },
+                created_at=created_at or datetime.now(UTC),
+            )
+        )
+
+
 @pytest.fixture
 def write_key(app) -> str:  # type: ignore[no-untyped-def]
     """A write key of organization "acme"."""

@@ -12,6 +12,9 @@ from model.bearing import (
     BearingGeometry,
     DynamicsParameters,
     amplitude_spectrum,
+    ball_angles,
+    ball_contact_forces,
+    defect_gap,
     dynamics_parameters,
     equations_of_motion,
     fault_frequencies,
@@ -179,3 +182,61 @@ def test_integrate_batch_rejects_invalid_arguments(args: dict[str, object], matc
     call.update(args)
     with pytest.raises(ParameterError, match=match):
         integrate_batch(**call)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("mass_kg", 0.0),
+        ("damping_n_s_per_m", -1.0),
+        ("load_n", 0.0),
+        ("load_deflection_factor_n_m15", -8e9),
+        ("clearance_m", -1e-6),
+        ("n_balls", 2),
+        ("cage_speed_rad_s", math.nan),
+        ("defect_mode", 3),
+        ("defect_width_rad", -0.1),
+        ("defect_depth_m", -1e-6),
+    ],
+)
+def test_dynamics_parameters_reject_invalid_fields(field: str, value: object) -> None:
+    fields = {
+        "mass_kg": 3.0,
+        "damping_n_s_per_m": 200.0,
+        "load_n": 100.0,
+        "load_deflection_factor_n_m15": 8e9,
+        "clearance_m": 0.0,
+        "n_balls": 7,
+        "cage_speed_rad_s": 46.5,
+        field: value,
+    }
+    with pytest.raises(ParameterError, match=field):
+        DynamicsParameters(**fields)  # type: ignore[arg-type]
+
+
+def test_reference_functions_reject_invalid_arguments() -> None:
+    with pytest.raises(ParameterError, match="params"):
+        equations_of_motion(0.0, np.zeros(4), None)  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="state"):
+        equations_of_motion(0.0, np.zeros(3), PARAMS)
+    with pytest.raises(ParameterError, match="params"):
+        defect_gap(0.0, "params")  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="params"):
+        ball_angles(0.0, 7)  # type: ignore[arg-type]
+    angles = np.zeros(7)
+    with pytest.raises(ParameterError, match="load_deflection_factor_n_m15"):
+        ball_contact_forces(1e-6, 0.0, angles, load_deflection_factor_n_m15=0.0, clearance_m=0.0)
+    with pytest.raises(ParameterError, match="clearance_m"):
+        ball_contact_forces(1e-6, 0.0, angles, load_deflection_factor_n_m15=8e9, clearance_m=-1.0)
+
+
+def test_inner_race_defect_turns_with_the_shaft(paper_bearing: BearingGeometry, paper_case) -> None:  # type: ignore[no-untyped-def]
+    params = dynamics_parameters(paper_bearing, paper_case("inner", 1e-3), finite_ball=False)
+    freqs = fault_frequencies(paper_bearing, shaft_speed_hz=20.0)
+    # Every ball crosses the defect at BPFI: count dip entries over one second.
+    t = np.arange(0.0, 1.0, 2e-6)
+    inside = np.any(defect_gap(t, params) > 0.0, axis=-1)
+    entries = np.count_nonzero(inside[1:] & ~inside[:-1]) + int(inside[0])
+    assert entries == pytest.approx(freqs.bpfi_hz, abs=1.0)
+    # At t = 0 the defect (centre at 0 rad) sits under ball 0, which is at 0 rad.
+    assert defect_gap(0.0, params)[0] == pytest.approx(params.defect_depth_m)

@@ -208,3 +208,37 @@ def test_summary_is_json_ready_and_names_the_fault_lines(
         summarize_simulation(None, paper_bearing)  # type: ignore[arg-type]
     with pytest.raises(ParameterError, match="envelope_max_hz"):
         summarize_simulation(result, paper_bearing, envelope_max_hz=-1.0)
+
+
+def test_paper_start_settles_to_the_equilibrium_start(
+    paper_bearing: BearingGeometry, paper_case
+) -> None:  # type: ignore[no-untyped-def]
+    # Starting at the paper's x0 = y0 = 1 um, the free decay (c / 2M = 33 /s) is gone
+    # after 0.6 s: the kept record matches the one started in equilibrium.
+    case = paper_case("outer", 0.5e-3)
+    kept = {
+        start: simulate_response(
+            paper_bearing, case, duration_s=0.2, transient_s=0.6, initial_state=start
+        )
+        for start in ("paper", "equilibrium")
+    }
+    difference = kept["paper"].acceleration_x - kept["equilibrium"].acceleration_x
+    assert np.std(difference) < 1e-3 * np.std(kept["equilibrium"].acceleration_x)
+    assert kept["paper"].start_time_s == pytest.approx(0.6)
+
+
+def test_spectrum_helpers() -> None:
+    fs = 1000.0
+    t = np.arange(1000) / fs
+    freq, amp = amplitude_spectrum(0.3 * np.sin(2 * np.pi * 50.0 * t), fs_hz=fs)
+    assert line_amplitude(freq, amp, 50.0, half_width_hz=1.0) == pytest.approx(0.3, rel=1e-6)
+    with pytest.raises(ParameterError, match="samples"):
+        amplitude_spectrum(np.zeros((2, 5)), fs_hz=fs)
+    with pytest.raises(ParameterError, match="fs_hz"):
+        amplitude_spectrum(np.zeros(8), fs_hz=0.0)
+    with pytest.raises(ParameterError, match="target_hz"):
+        line_amplitude(freq, amp, -1.0, half_width_hz=1.0)
+    with pytest.raises(ParameterError, match="half_width_hz"):
+        line_amplitude(freq, amp, 50.0, half_width_hz=0.0)
+    with pytest.raises(ParameterError, match="target_hz"):
+        line_amplitude(freq, amp, 5000.0, half_width_hz=1.0)

@@ -1,0 +1,1 @@
+"""Assets (machines) and their measurement points (a sensor on a bearing housing)."""

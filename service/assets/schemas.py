@@ -1,0 +1,75 @@
+"""Request and response bodies of ``/v1/assets`` and ``/v1/points``."""
+
+from __future__ import annotations
+
+import uuid
+from datetime import datetime
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Direction = Literal["horizontal", "vertical", "axial", "radial"]
+
+
+class AssetCreate(BaseModel):
+    """A new asset."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(min_length=1, max_length=200, description="Name, unique in the org.")
+    description: str | None = Field(default=None, max_length=2000, description="Free text.")
+
+
+class PointCreate(BaseModel):
+    """A new measurement point of an asset."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(min_length=1, max_length=200, description="Name, unique in the asset.")
+    bearing: str = Field(
+        min_length=1,
+        max_length=200,
+        description="The bearing under the sensor: a catalogue name, or the name or id "
+        "of one of the organization's bearings.",
+    )
+    direction: Direction = Field(description="Sensor axis: horizontal, vertical, axial, radial.")
+    load_n: float | None = Field(
+        default=None, ge=0, le=1e8, description="Default radial load on the bearing, N."
+    )
+
+
+class PointRead(BaseModel):
+    """A measurement point."""
+
+    id: uuid.UUID = Field(description="Point id.")
+    asset_id: uuid.UUID = Field(description="The asset the point is on.")
+    name: str = Field(description="Name, unique in the asset.")
+    bearing: str = Field(description="Name of the bearing under the sensor.")
+    bearing_id: uuid.UUID | None = Field(
+        description="Id of the organization bearing; null for a catalogue bearing."
+    )
+    direction: Direction = Field(description="Sensor axis.")
+    load_n: float | None = Field(description="Default radial load, N (null: unknown).")
+    created_at: datetime = Field(description="When the point was created (UTC).")
+
+
+class PointList(BaseModel):
+    """Points of an asset, by name."""
+
+    items: list[PointRead] = Field(description="The points.")
+
+
+class AssetRead(BaseModel):
+    """An asset with its measurement points."""
+
+    id: uuid.UUID = Field(description="Asset id.")
+    name: str = Field(description="Name, unique in the organization.")
+    description: str | None = Field(description="Free text.")
+    created_at: datetime = Field(description="When the asset was created (UTC).")
+    points: list[PointRead] = Field(description="Its measurement points, by name.")
+
+
+class AssetList(BaseModel):
+    """The organization's assets, by name."""
+
+    items: list[AssetRead] = Field(description="The assets.")

@@ -1,0 +1,120 @@
+"""Queries over records: look-ups scoped to an organization, the latest diagnosis of each
+record, and keyset pages ordered by ``(measured_at, id)``, newest first."""
+
+from __future__ import annotations
+
+import uuid
+from collections.abc import Sequence
+from dataclasses import dataclass
+from datetime import datetime
+
+from sqlalchemy import Select, and_, or_, select
+from sqlalchemy.orm import Session, aliased
+
+from service.orm.diagnoses import Diagnosis
+from service.orm.records import Record
+
+
+@dataclass(frozen=True)
+class RecordFilters:
+    """What ``GET /v1/records`` narrows to; ``None`` means no condition."""
+
+    point_id: uuid.UUID | None = None
+    asset_id: uuid.UUID | None = None
+    since: datetime | None = None
+    until: datetime | None = None
+    verdict: str | None = None
+
+
+@dataclass(frozen=True)
+class Position:
+    """Sort key of the last record of a page."""
+
+    measured_at: datetime
+    id: uuid.UUID
+
+
+def add_record(session: Session, record: Record) -> Record:
+    session.add(record)
+    session.flush()
+    return record
+
+
+def get_record(session: Session, org_id: uuid.UUID, record_id: uuid.UUID) -> Record | None:
+    return session.scalars(
+        select(Record).where(Record.organization_id == org_id, Record.id == record_id)
+    ).one_or_none()
+
+
+def get_by_idempotency_key(session: Session, org_id: uuid.UUID, key: str) -> Record | None:
+    return session.scalars(
+        select(Record).where(Record.organization_id == org_id, Record.idempotency_key == key)
+    ).one_or_none()
+
+
+def _latest_diagnosis_ids() -> Select[tuple[uuid.UUID]]:
+    # the diagnoses no later diagnosis of the same record supersedes
+    newer = aliased(Diagnosis)
+    later = select(newer.id).where(
+        newer.record_id == Diagnosis.record_id,
+        or_(
+            newer.created_at > Diagnosis.created_at,
+            and_(newer.created_at == Diagnosis.created_at, newer.id > Diagnosis.id),
+        ),
+    )
+    return select(Diagnosis.id).where(~later.exists())
+
+
+def latest_diagnoses(
+    session: Session, org_id: uuid.UUID, record_ids: Sequence[uuid.UUID]
+) -> dict[uuid.UUID, Diagnosis]:
+    """The latest diagnosis of each of ``record_ids`` that has one."""
+    if not record_ids:
+        return {}
+    rows = session.scalars(
+        select(Diagnosis).where(
+            Diagnosis.organization_id == org_id,
+            Diagnosis.record_id.in_(record_ids),
+            Diagnosis.id.in_(_latest_diagnosis_ids()),
+        )
+    )
+    return {row.record_id: row for row in rows}
+
+
+def list_records(
+    session: Session,
+    org_id: uuid.UUID,
+    filters: RecordFilters,
+    *,
+    after: Position | None,
+    limit: int,
+) -> list[Record]:
+    """One page, newest measurement first, strictly after ``after``."""
+    query = select(Record).where(Record.organization_id == org_id)
+    if filters.point_id is not None:
+        query = query.where(Record.point_id == filters.point_id)
+    if filters.asset_id is not None:
+        query = query.where(Record.asset_id == filters.asset_id)
+    if filters.since is not None:
+        query = query.where(Record.measured_at >= filters.since)
+    if filters.until is not None:
+        query = query.where(Record.measured_at < filters.until)
+    if filters.verdict is not None:
+        query = query.where(
+            select(Diagnosis.id)
+            .where(
+                Diagnosis.record_id == Record.id,
+                Diagnosis.verdict == filters.verdict,
+                Diagnosis.id.in_(_latest_diagnosis_ids()),
+            )
+            .exists()
+        )
+    if after is not None:
+        query = query.where(
+            or_(
+                Record.measured_at < after.measured_at,
+                and_(Record.measured_at == after.measured_at, Record.id < after.id),
+            )
+        )
+    query = query.order_by(Record.measured_at.desc(), Record.id.desc()).limit(limit)
+    return list(session.scalars(query))

@@ -1,0 +1,106 @@
+"""Request metadata and response bodies of ``/v1/records``."""
+
+from __future__ import annotations
+
+import uuid
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import AwareDatetime, BaseModel, ConfigDict, Field
+
+Units = Literal["g", "m/s^2"]
+RawDtype = Literal["float32", "float64"]
+DiagnosisStatus = Literal["done", "pending", "failed"]
+
+
+class RecordMetadata(BaseModel):
+    """What a record is: query parameters, multipart form fields or JSON fields."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    point_id: uuid.UUID | None = Field(
+        default=None, description="Measurement point the record was taken at."
+    )
+    bearing: str | None = Field(
+        default=None,
+        min_length=1,
+        max_length=200,
+        description="Bearing (catalogue name, or name or id of an organization bearing), "
+        "for a record without a point.",
+    )
+    fs_hz: float | None = Field(
+        default=None, gt=0, allow_inf_nan=False, description="Sampling rate, Hz (or from the file)."
+    )
+    rpm: float | None = Field(
+        default=None,
+        gt=0,
+        allow_inf_nan=False,
+        description="Nominal shaft speed, rpm (or from the file).",
+    )
+    load_n: float | None = Field(
+        default=None,
+        ge=0,
+        le=1e8,
+        allow_inf_nan=False,
+        description="Radial load on the bearing, N (default: the point's).",
+    )
+    measured_at: AwareDatetime | None = Field(
+        default=None,
+        description="When the record was measured, ISO 8601 with a time zone (default: now).",
+    )
+    units: Units | None = Field(
+        default=None, description="Units of the samples: g (default) or m/s^2."
+    )
+    dtype: RawDtype | None = Field(
+        default=None,
+        description="Raw octet-stream bodies only: little-endian float32 (default) or float64.",
+    )
+    channel: str | None = Field(
+        default=None,
+        max_length=100,
+        description="Which series of a multi-channel file: npz array, CSV column, "
+        "MAT variable (or DE/FE/BA), WAV channel index.",
+    )
+
+
+class RecordRead(BaseModel):
+    """A stored record (its samples: ``GET /v1/records/{id}/samples``)."""
+
+    id: uuid.UUID = Field(description="Record id.")
+    point_id: uuid.UUID | None = Field(description="Measurement point, if any.")
+    asset_id: uuid.UUID | None = Field(description="Asset of the point, if any.")
+    bearing: str = Field(description="Name of the bearing.")
+    bearing_id: uuid.UUID | None = Field(
+        description="Id of the organization bearing; null for a catalogue bearing."
+    )
+    fs_hz: float = Field(description="Sampling rate, Hz.")
+    rpm: float = Field(description="Nominal shaft speed, rpm.")
+    load_n: float | None = Field(description="Radial load, N (null: unknown).")
+    units: Units = Field(description="Units of the samples.")
+    n_samples: int = Field(description="Number of samples.")
+    duration_s: float = Field(description="Length of the record, s.")
+    source_format: str = Field(description="Format it was uploaded in (raw, npy, wav, ...).")
+    measured_at: datetime = Field(description="When it was measured (UTC).")
+    created_at: datetime = Field(description="When it was stored (UTC).")
+    samples_sha256: str = Field(description="SHA-256 of the stored .npy samples file.")
+
+
+class RecordWithDiagnosis(RecordRead):
+    """A record and its latest diagnosis."""
+
+    diagnosis_status: DiagnosisStatus = Field(
+        description="done: ``diagnosis`` holds the latest diagnosis; pending: none yet; "
+        "failed: the diagnosis could not be computed (the record is stored)."
+    )
+    diagnosis: dict[str, Any] | None = Field(
+        description="The latest diagnosis (see GET /v1/records/{id}/diagnosis), or null."
+    )
+
+
+class RecordPage(BaseModel):
+    """One page of records, newest measurement first."""
+
+    items: list[RecordWithDiagnosis] = Field(description="The records of this page.")
+    next_cursor: str | None = Field(
+        description="Pass as ``cursor`` for the next page; null on the last page."
+    )

@@ -1,0 +1,482 @@
+"""The ingest path of a record and the read side.
+
+Ingest: decode the upload (``service.readers``), merge its metadata, validate it against
+the limits and the bearing's kinematics, write the samples durably (``service.storage``),
+commit the row, then diagnose. The row is committed before the diagnosis so that a 201
+never depends on the diagnosis, and SQLite's write lock is not held while it computes.
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import hashlib
+import json
+import logging
+import uuid
+from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import ValidationError
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from model.bearing import BearingGeometry, fault_frequencies
+from service.assets.service import get_point
+from service.bearings.service import geometry_for, resolve_bearing
+from service.config import Settings
+from service.errors import (
+    NotFound,
+    PayloadTooLarge,
+    ProblemError,
+    Unprocessable,
+    UnsupportedMediaType,
+)
+from service.orm.diagnoses import Diagnosis
+from service.orm.records import Record
+from service.readers import (
+    DecodedRecord,
+    ReaderError,
+    TooManySamples,
+    UnsupportedFormat,
+    decode_samples,
+)
+from service.records import repository
+from service.records.schemas import (
+    DiagnosisStatus,
+    RecordMetadata,
+    RecordRead,
+    RecordWithDiagnosis,
+)
+from service.records.upload import Upload
+from service.storage import BlobStore
+
+logger = logging.getLogger("bearing_cm.records")
+
+
+class InsufficientStorage(ProblemError):
+    status = 507
+
+
+# A clock a little ahead of ours is fine; a record from next week is a mistake.
+_MAX_CLOCK_AHEAD = timedelta(hours=24)
+# fs_hz from the query and from the file may differ by rounding only.
+_FS_RTOL = 1e-6
+
+
+@dataclass(frozen=True)
+class Ingested:
+    """The outcome of a POST: the record, its diagnosis, and whether it is a replay."""
+
+    record: RecordWithDiagnosis
+    replayed: bool
+
+
+def _decode(upload: Upload, meta: RecordMetadata, settings: Settings) -> DecodedRecord:
+    channel: str | int | None = meta.channel
+    if isinstance(channel, str) and channel.isdigit():
+        channel = int(channel)
+    try:
+        return decode_samples(
+            upload.file,
+            content_type=upload.content_type,
+            filename=upload.filename,
+            dtype=meta.dtype,
+            channel=channel,
+            max_samples=settings.max_samples,
+        )
+    except TooManySamples as exc:
+        raise PayloadTooLarge(f"{exc} (BCM_MAX_SAMPLES)") from exc
+    except UnsupportedFormat as exc:
+        raise UnsupportedMediaType(str(exc)) from exc
+    except ReaderError as exc:
+        raise Unprocessable(str(exc)) from exc
+
+
+def _validated(fields: dict[str, Any], where: str) -> RecordMetadata:
+    try:
+        return RecordMetadata.model_validate(fields)
+    except ValidationError as exc:
+        errors = [
+            {"loc": [where, *e["loc"]], "msg": e["msg"], "type": e["type"]} for e in exc.errors()
+        ]
+        detail = "; ".join(
+            f"{where}.{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors()
+        )
+        raise Unprocessable(detail, errors=errors) from exc
+
+
+def _json_metadata(upload: Upload) -> RecordMetadata | None:
+    """The metadata fields of a JSON record (everything but ``samples``)."""
+    upload.file.seek(0)
+    body = json.load(upload.file)  # already decoded once: it is valid JSON
+    if not isinstance(body, dict):
+        return None
+    fields = {k: v for k, v in body.items() if k != "samples"}
+    return _validated(fields, "body") if fields else None
+
+
+def _merge(query: RecordMetadata, body: RecordMetadata | None, where: str) -> RecordMetadata:
+    if body is None:
+        return query
+    merged = query.model_dump(exclude_unset=True)
+    for name, value in body.model_dump(exclude_unset=True).items():
+        if name in merged and merged[name] != value:
+            raise Unprocessable(
+                f"{name} is given twice, differently: {merged[name]!r} (query) and "
+                f"{value!r} ({where})"
+            )
+        merged[name] = value
+    return RecordMetadata.model_validate(merged)
+
+
+def _fs_hz(meta: RecordMetadata, decoded: DecodedRecord) -> float:
+    if meta.fs_hz is not None and decoded.fs_hz is not None:
+        if abs(meta.fs_hz - decoded.fs_hz) > _FS_RTOL * decoded.fs_hz:
+            raise Unprocessable(
+                f"fs_hz={meta.fs_hz:g} contradicts the sampling rate in the "
+                f"{decoded.source_format} file ({decoded.fs_hz:g} Hz)"
+            )
+    fs_hz = meta.fs_hz if meta.fs_hz is not None else decoded.fs_hz
+    if fs_hz is None:
+        raise Unprocessable(
+            f"fs_hz is required: the {decoded.source_format} body does not give the "
+            "sampling rate (pass fs_hz as a query parameter)"
+        )
+    return fs_hz
+
+
+def _rpm(meta: RecordMetadata, decoded: DecodedRecord) -> float:
+    # the caller's speed wins over a file's: files often carry a nominal one
+    rpm = meta.rpm if meta.rpm is not None else decoded.rpm
+    if rpm is None:
+        raise Unprocessable(
+            f"rpm is required: the {decoded.source_format} body does not give the shaft "
+            "speed (pass rpm as a query parameter)"
+        )
+    return rpm
+
+
+def check_record(
+    *,
+    n_samples: int,
+    fs_hz: float,
+    rpm: float,
+    geometry: BearingGeometry,
+    settings: Settings,
+) -> None:
+    """Refuse a record that cannot be diagnosed, saying why (422)."""
+    if not fs_hz <= settings.max_fs_hz:
+        raise Unprocessable(f"fs_hz must be <= {settings.max_fs_hz:g} Hz, got {fs_hz:g}")
+    if not settings.min_rpm <= rpm <= settings.max_rpm:
+        raise Unprocessable(
+            f"rpm must be in [{settings.min_rpm:g}, {settings.max_rpm:g}], got {rpm:g}"
+        )
+    duration_s = n_samples / fs_hz
+    if duration_s < settings.min_record_s:
+        raise Unprocessable(
+            f"the record is too short: {n_samples} samples at {fs_hz:g} Hz last "
+            f"{duration_s:.4g} s, at least {settings.min_record_s:g} s are needed "
+            "(BCM_MIN_RECORD_S)"
+        )
+    frequencies = fault_frequencies(geometry, shaft_speed_hz=rpm / 60.0)
+    nyquist_hz = fs_hz / 2.0
+    for label, value_hz in (
+        ("BPFI", frequencies.bpfi_hz),
+        ("BPFO", frequencies.bpfo_hz),
+        ("BSF", frequencies.bsf_hz),
+    ):
+        if value_hz >= nyquist_hz:
+            raise Unprocessable(
+                f"{label} of {geometry.name} at {rpm:g} rpm is {value_hz:.4g} Hz, not below "
+                f"the Nyquist frequency {nyquist_hz:.4g} Hz of fs_hz={fs_hz:g}: "
+                "sample faster, or check rpm and fs_hz"
+            )
+
+
+def _measured_at(meta: RecordMetadata, now: datetime) -> datetime:
+    measured_at = (meta.measured_at or now).astimezone(UTC)
+    if measured_at > now + _MAX_CLOCK_AHEAD:
+        raise Unprocessable(
+            f"measured_at {measured_at.isoformat()} is in the future (now {now.isoformat()})"
+        )
+    return measured_at
+
+
+def _fingerprint(samples: np.ndarray, resolved: dict[str, Any]) -> str:
+    digest = hashlib.sha256(json.dumps(resolved, sort_keys=True, default=str).encode())
+    digest.update(memoryview(np.ascontiguousarray(samples)).cast("B"))
+    return digest.hexdigest()
+
+
+def record_read(record: Record) -> RecordRead:
+    return RecordRead(
+        id=record.id,
+        point_id=record.point_id,
+        asset_id=record.asset_id,
+        bearing=record.bearing_name,
+        bearing_id=record.bearing_id,
+        fs_hz=record.fs_hz,
+        rpm=record.rpm,
+        load_n=record.load_n,
+        units=record.units,  # type: ignore[arg-type]
+        n_samples=record.n_samples,
+        duration_s=record.duration_s,
+        source_format=record.source_format,
+        measured_at=record.measured_at,
+        created_at=record.created_at,
+        samples_sha256=record.blob_sha256,
+    )
+
+
+def diagnosis_payload(row: Diagnosis) -> dict[str, Any]:
+    """The JSON of a stored diagnosis (the diagnoses package's schema when it has one)."""
+    try:
+        from service.diagnoses.service import read_diagnosis
+    except ImportError:
+        return _diagnosis_columns(row)
+    return read_diagnosis(row).model_dump(mode="json")
+
+
+def _diagnosis_columns(row: Diagnosis) -> dict[str, Any]:
+    interval = (
+        [row.size_interval_low_mm, row.size_interval_high_mm]
+        if row.size_interval_low_mm is not None and row.size_interval_high_mm is not None
+        else None
+    )
+    band = (
+        [row.band_low_hz, row.band_high_hz]
+        if row.band_low_hz is not None and row.band_high_hz is not None
+        else None
+    )
+    return {
+        "id": str(row.id),
+        "record_id": str(row.record_id),
+        "verdict": row.verdict,
+        "confidence": row.confidence,
+        "size_mm": row.size_mm,
+        "size_interval_mm": interval,
+        "shaft_speed_hz": row.shaft_speed_hz,
+        "band_hz": band,
+        "fault_frequencies_hz": row.fault_frequencies_hz,
+        "evidence": row.evidence,
+        "signature_match": row.signature_match,
+        "algorithm_version": row.algorithm_version,
+        "parameters": row.parameters,
+        "created_at": row.created_at.isoformat(),
+    }
+
+
+def with_diagnosis(
+    record: Record, diagnosis: Diagnosis | None, *, status: DiagnosisStatus | None = None
+) -> RecordWithDiagnosis:
+    return RecordWithDiagnosis(
+        **record_read(record).model_dump(),
+        diagnosis_status=status or ("done" if diagnosis is not None else "pending"),
+        diagnosis=diagnosis_payload(diagnosis) if diagnosis is not None else None,
+    )
+
+
+def _diagnose(session: Session, record: Record, settings: Settings) -> RecordWithDiagnosis:
+    """Run the diagnosis of a committed record; its failure leaves the record stored."""
+    if not settings.diagnose_on_ingest:
+        return with_diagnosis(record, None)
+    try:
+        from service.diagnoses.service import run_diagnosis
+    except ImportError:
+        return with_diagnosis(record, None)
+    try:
+        row = run_diagnosis(session, record, settings=settings, load_n=None)
+        session.flush()
+    except Exception:
+        logger.exception("diagnosis of record %s failed; the record is stored", record.id)
+        session.rollback()
+        return with_diagnosis(record, None, status="failed")
+    return with_diagnosis(record, row)
+
+
+def _replay(session: Session, existing: Record, fingerprint: str, key: str) -> Ingested:
+    if existing.request_sha256 != fingerprint:
+        raise Unprocessable(
+            f"Idempotency-Key {key!r} was already used for a different record "
+            f"({existing.id}); use a new key for a new record"
+        )
+    latest = repository.latest_diagnoses(session, existing.organization_id, [existing.id])
+    return Ingested(record=with_diagnosis(existing, latest.get(existing.id)), replayed=True)
+
+
+def ingest_record(
+    session: Session,
+    *,
+    org_id: uuid.UUID,
+    upload: Upload,
+    query: RecordMetadata,
+    idempotency_key: str | None,
+    settings: Settings,
+) -> Ingested:
+    """Decode, validate, store and diagnose one uploaded record."""
+    form = _validated(upload.fields, "form") if upload.fields else None
+    meta = _merge(query, form, "form")
+    decoded = _decode(upload, meta, settings)
+    if upload.is_json and not upload.multipart:
+        meta = _merge(meta, _json_metadata(upload), "body")
+    if (meta.point_id is None) == (meta.bearing is None):
+        raise Unprocessable(
+            "give exactly one of point_id (a measurement point) or bearing (for a record "
+            "without a point)"
+        )
+    point = None
+    if meta.point_id is not None:
+        try:
+            point = get_point(session, org_id, meta.point_id)
+        except NotFound:
+            raise Unprocessable(f"point_id {meta.point_id}: no such measurement point") from None
+        bearing_name, bearing_id = point.bearing_name, point.bearing_id
+        geometry = geometry_for(session, org_id, bearing_id=bearing_id, bearing_name=bearing_name)
+    else:
+        assert meta.bearing is not None
+        resolved_bearing = resolve_bearing(session, org_id, meta.bearing)
+        bearing_name, bearing_id = resolved_bearing.name, resolved_bearing.bearing_id
+        geometry = resolved_bearing.geometry
+    fs_hz = _fs_hz(meta, decoded)
+    rpm = _rpm(meta, decoded)
+    check_record(
+        n_samples=decoded.n_samples, fs_hz=fs_hz, rpm=rpm, geometry=geometry, settings=settings
+    )
+    now = datetime.now(UTC)
+    load_n = meta.load_n if meta.load_n is not None else (point.load_n if point else None)
+    resolved = {
+        "point_id": point.id if point else None,
+        "bearing": bearing_name,
+        "bearing_id": bearing_id,
+        "fs_hz": fs_hz,
+        "rpm": rpm,
+        "load_n": load_n,
+        "units": meta.units or "g",
+        "measured_at": meta.measured_at,
+    }
+    fingerprint = _fingerprint(decoded.samples, resolved)
+    if idempotency_key is not None:
+        existing = repository.get_by_idempotency_key(session, org_id, idempotency_key)
+        if existing is not None:
+            return _replay(session, existing, fingerprint, idempotency_key)
+
+    record_id = uuid.uuid4()
+    store = BlobStore(settings.blob_dir)
+    try:
+        blob = store.write_samples(f"{org_id}/{record_id.hex[:2]}/{record_id}.npy", decoded.samples)
+    except OSError as exc:
+        logger.exception("cannot store the samples of record %s", record_id)
+        raise InsufficientStorage(
+            f"the samples could not be stored ({exc.strerror or exc}); nothing was recorded, "
+            "retry later"
+        ) from exc
+    record = Record(
+        id=record_id,
+        organization_id=org_id,
+        point_id=point.id if point else None,
+        asset_id=point.asset_id if point else None,
+        bearing_name=bearing_name,
+        bearing_id=bearing_id,
+        fs_hz=fs_hz,
+        rpm=rpm,
+        load_n=load_n,
+        units=meta.units or "g",
+        n_samples=decoded.n_samples,
+        source_format=decoded.source_format,
+        measured_at=_measured_at(meta, now),
+        created_at=now,
+        blob_key=blob.key,
+        blob_sha256=blob.sha256,
+        blob_bytes=blob.n_bytes,
+        idempotency_key=idempotency_key,
+        request_sha256=fingerprint,
+    )
+    try:
+        repository.add_record(session, record)
+        # committed here, not at the end of the request: the 201 promise is about the
+        # record, and the diagnosis below must not hold SQLite's write lock
+        session.commit()
+    except IntegrityError:
+        session.rollback()
+        store.delete(blob.key)
+        existing = (
+            repository.get_by_idempotency_key(session, org_id, idempotency_key)
+            if idempotency_key is not None
+            else None
+        )
+        if existing is None:
+            raise
+        # a concurrent request with the same key won the race
+        return _replay(session, existing, fingerprint, idempotency_key)  # type: ignore[arg-type]
+    return Ingested(record=_diagnose(session, record, settings), replayed=False)
+
+
+def get_record(session: Session, org_id: uuid.UUID, record_id: uuid.UUID) -> Record:
+    """The record, or 404 (also for another organization's record)."""
+    record = repository.get_record(session, org_id, record_id)
+    if record is None:
+        raise NotFound(f"no record {record_id}")
+    return record
+
+
+def get_record_with_diagnosis(
+    session: Session, org_id: uuid.UUID, record_id: uuid.UUID
+) -> RecordWithDiagnosis:
+    record = get_record(session, org_id, record_id)
+    latest = repository.latest_diagnoses(session, org_id, [record.id])
+    return with_diagnosis(record, latest.get(record.id))
+
+
+def list_records(
+    session: Session,
+    org_id: uuid.UUID,
+    filters: repository.RecordFilters,
+    *,
+    cursor: str | None,
+    limit: int,
+) -> tuple[list[RecordWithDiagnosis], str | None]:
+    """One page of records with their latest diagnoses, and the cursor of the next."""
+    after = decode_cursor(cursor) if cursor else None
+    rows = repository.list_records(session, org_id, filters, after=after, limit=limit + 1)
+    page, more = rows[:limit], len(rows) > limit
+    latest = repository.latest_diagnoses(session, org_id, [r.id for r in page])
+    items = [with_diagnosis(r, latest.get(r.id)) for r in page]
+    next_cursor = (
+        encode_cursor(repository.Position(page[-1].measured_at, page[-1].id)) if more else None
+    )
+    return items, next_cursor
+
+
+def samples_path(
+    session: Session, org_id: uuid.UUID, record_id: uuid.UUID, settings: Settings
+) -> tuple[Record, Path]:
+    """The record and its stored ``.npy`` file."""
+    record = get_record(session, org_id, record_id)
+    path = BlobStore(settings.blob_dir).path(record.blob_key)
+    if not path.is_file():
+        # a row always has its blob; this is a lost disk, not bad input
+        raise RuntimeError(f"the samples of record {record.id} are missing at {path}")
+    return record, path
+
+
+def encode_cursor(position: repository.Position) -> str:
+    """The opaque text a client sends back as ``cursor``."""
+    raw = json.dumps([position.measured_at.isoformat(), str(position.id)]).encode()
+    return base64.urlsafe_b64encode(raw).decode().rstrip("=")
+
+
+def decode_cursor(cursor: str) -> repository.Position:
+    """The position ``cursor`` stands for; 422 for anything ``encode_cursor`` did not make."""
+    try:
+        raw = base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4))
+        measured_at, record_id = json.loads(raw)
+        position = repository.Position(datetime.fromisoformat(measured_at), uuid.UUID(record_id))
+    except (binascii.Error, ValueError, TypeError, UnicodeDecodeError) as exc:
+        raise Unprocessable(f"cursor {cursor!r} is not a cursor this API returned") from exc
+    if position.measured_at.tzinfo is None:
+        raise Unprocessable(f"cursor {cursor!r} is not a cursor this API returned")
+    return position

@@ -1,0 +1,11 @@
+"""Durable blob storage of record samples, one ``.npy`` file per record.
+
+A blob is written to a temporary file, fsynced, renamed into place and its directory
+fsynced before the record's row is committed: a committed row always has its samples. A
+blob without a row (the process died between the two) is harmless; ``sweep_orphans``
+removes them.
+"""
+
+from service.storage.blobs import BlobStore, StoredBlob
+
+__all__ = ["BlobStore", "StoredBlob"]
