@@ -6,6 +6,7 @@ httpx, psutil and SQLAlchemy.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 import secrets
@@ -20,6 +21,7 @@ from contextlib import contextmanager, suppress
 from pathlib import Path
 
 import httpx
+import numpy as np
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 PG_URL_ENV = "BCM_TEST_DATABASE_URL"
@@ -224,3 +226,48 @@ def running_server(
                 yield server
             finally:
                 server.kill()
+
+
+BEARING = "6205-2RS JEM SKF"
+
+
+def record_samples(seed: int, *, fs_hz: float = 12_000.0, duration_s: float = 1.0) -> np.ndarray:
+    """A float32 record: a shaft line and noise, different for every seed."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(fs_hz * duration_s)) / fs_hz
+    signal = 0.3 * np.sin(2 * np.pi * 29.95 * t) + rng.normal(0.0, 1.0, t.size)
+    return signal.astype("<f4")
+
+
+def upload_record(
+    client: httpx.Client,
+    key: str,
+    samples: np.ndarray,
+    *,
+    fs_hz: float = 12_000.0,
+    rpm: float = 1797.0,
+    bearing: str = BEARING,
+    idempotency_key: str | None = None,
+    timeout_s: float = 120.0,
+) -> httpx.Response:
+    """POST the samples as a raw little-endian float32 body."""
+    headers = {"Authorization": f"Bearer {key}", "Content-Type": "application/octet-stream"}
+    if idempotency_key is not None:
+        headers["Idempotency-Key"] = idempotency_key
+    return client.post(
+        "/v1/records",
+        params={"bearing": bearing, "fs_hz": fs_hz, "rpm": rpm},
+        content=np.ascontiguousarray(samples, dtype="<f4").tobytes(),
+        headers=headers,
+        timeout=timeout_s,
+    )
+
+
+def sha256_hex(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def has_route(server: LiveServer, path: str) -> bool:
+    """Whether the live server's OpenAPI document lists ``path``."""
+    paths = httpx.get(f"{server.url}/openapi.json", timeout=30.0).json().get("paths", {})
+    return path in paths
