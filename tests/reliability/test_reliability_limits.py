@@ -126,7 +126,7 @@ def test_a_content_length_over_the_limit_is_413_before_the_body(
         key, {"Content-Type": "application/octet-stream", "Content-Length": str(10 * LIMIT)}
     )
     started = time.monotonic()
-    status, reply, sent = _exchange(server, head, [b"\0" * 4096] * 4)
+    status, reply, _ = _exchange(server, head, [b"\0" * 4096] * 4)
     assert status == 413, reply[:300]
     assert time.monotonic() - started < 10
     _assert_healthy(server)
