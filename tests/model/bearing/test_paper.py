@@ -144,3 +144,12 @@ def test_paper_inner_race_frequencies(inner_run: SimulationResult, bpfi: float) 
         assert np.min(np.abs(acceleration - paper_hz)) > 2.0
     for near in (4 * bpfi - 2 * F_R, 4 * bpfi + 2 * F_R, 5 * bpfi - 2 * F_R):
         assert np.min(np.abs(acceleration - near)) <= 0.5
+
+
+def test_long_faithful_defects_throw_the_rotor_off_its_balls(outer_length_runs) -> None:  # type: ignore[no-untyped-def]
+    # 0.1 mm dips at 100 N: up to 0.5 mm the rotor stays on the loaded balls; from 1 mm
+    # it is thrown across the clearance-free bearing (x < 0), the chaotic regime the
+    # simulate module docstring describes.
+    lowest = [float(np.min(r.displacement_x)) for r in outer_length_runs]
+    assert lowest[0] > 0.0 and lowest[1] > 0.0
+    assert lowest[2] < 0.0 and lowest[3] < 0.0
