@@ -242,3 +242,20 @@ def test_spectrum_helpers() -> None:
         line_amplitude(freq, amp, 50.0, half_width_hz=0.0)
     with pytest.raises(ParameterError, match="target_hz"):
         line_amplitude(freq, amp, 5000.0, half_width_hz=1.0)
+
+
+def test_clearance_strengthens_the_varying_compliance_vibration(
+    paper_bearing: BearingGeometry,
+) -> None:
+    # Fewer balls share the load across a gap, so the stiffness varies more as they pass.
+    freqs = fault_frequencies(paper_bearing, shaft_speed_hz=20.0)
+    clearances = (0.0, 2e-6, 5e-6)
+    cases = [SimulationCase(20.0, 100.0, radial_clearance_m=c) for c in clearances]
+    results = simulate_batch(paper_bearing, cases, duration_s=1.0)
+    lines = []
+    for result, clearance in zip(results, clearances, strict=True):
+        # The rotor sinks by the clearance on top of the Hertz deflection.
+        assert np.mean(result.displacement_x) > clearance + 3e-6
+        freq, amp = amplitude_spectrum(result.acceleration_x, fs_hz=result.fs_hz)
+        lines.append(line_amplitude(freq, amp, freqs.bpfo_hz, half_width_hz=1.5))
+    assert lines[0] < lines[1] < lines[2]
