@@ -86,7 +86,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Modules that add their own subcommand with ``register(subparsers)``.
-_COMMAND_MODULES: tuple[str, ...] = ("service.commands.keys", "service.commands.evaluate")
+_COMMAND_MODULES: tuple[str, ...] = (
+    "service.commands.keys",
+    "service.commands.evaluate",
+    "service.commands.simulate",
+    "service.commands.diagnose",
+)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,136 @@
+"""``bearing-cm diagnose FILE``: diagnose one record file (any format the API accepts).
+
+The rate comes from the file (npz ``fs``, the WAV header, a CSV time column, ...) unless
+``--fs-hz`` is given; ``--rpm`` is the nominal speed (else the file's). Prints the
+Diagnosis JSON (``--json``) or a short summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from service.commands._common import bearing_geometry, fail, positive_float
+
+_COMMAND = "diagnose"
+# Tolerated mismatch between --fs-hz and the file's own rate before a warning.
+_FS_MISMATCH = 1e-3
+
+
+def _choose(given: float | None, from_file: float | None, what: str, flag: str) -> float:
+    if given is not None:
+        if from_file is not None and abs(given - from_file) > _FS_MISMATCH * from_file:
+            print(
+                f"bearing-cm {_COMMAND}: warning: {flag} {given:g} overrides the file's "
+                f"{what} {from_file:g}",
+                file=sys.stderr,
+            )
+        return given
+    if from_file is None:
+        raise ValueError(f"the file gives no {what}: pass {flag}")
+    return from_file
+
+
+def _human(result: dict[str, Any], path: Path, fs_hz: float, n_samples: int) -> str:
+    verdict = result["verdict"]
+    confidence = result["confidence"]
+    lines = [
+        f"{path.name}: {verdict.replace('_', ' ')}"
+        + ("" if confidence is None else f" (confidence {confidence:.2f})"),
+        f"  {n_samples} samples at {fs_hz:g} Hz; shaft speed {result['shaft_speed_hz']:.3f} Hz"
+        + ("" if result.get("speed_refined", True) else " (nominal, not refined)"),
+    ]
+    band = result.get("band_hz")
+    if band and None not in band:
+        lines.append(f"  band {band[0]:.0f}-{band[1]:.0f} Hz")
+    ff = result.get("fault_frequencies_hz") or {}
+    if ff:
+        lines.append(
+            "  fault frequencies: "
+            + ", ".join(f"{k.removesuffix('_hz').upper()} {v:.2f} Hz" for k, v in ff.items() if v)
+        )
+    if result.get("size_mm") is not None:
+        interval = result.get("size_interval_mm")
+        span = "" if not interval else f" (80 % interval {interval[0]:.2f}-{interval[1]:.2f})"
+        lines.append(f"  size {result['size_mm']:.2f} mm{span}")
+    for line in result.get("evidence", [])[:6]:
+        found = line.get("found_hz")
+        snr = line.get("snr_db")
+        lines.append(
+            f"  {line['family']} x{line['harmonic']}: expected {line['expected_hz']:.2f} Hz"
+            + ("" if found is None else f", found {found:.2f} Hz")
+            + ("" if snr is None else f", {snr:.1f} dB")
+        )
+    lines += [f"  note: {note}" for note in result.get("notes", [])]
+    return "\n".join(lines)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from model.errors import ParameterError
+    from service.readers import ReaderError, decode_samples
+
+    try:
+        from model.diagnosis import diagnose
+    except ImportError:  # the engine is not installed in this build
+        print(f"bearing-cm {_COMMAND}: the diagnosis engine is not available", file=sys.stderr)
+        return 1
+
+    path = Path(args.file)
+    if not path.is_file():
+        return fail(_COMMAND, f"no such file: {path}")
+    try:
+        record = decode_samples(path, channel=args.channel, dtype=args.dtype)
+        fs_hz = _choose(args.fs_hz, record.fs_hz, "sampling rate", "--fs-hz")
+        rpm = _choose(args.rpm, record.rpm, "shaft speed", "--rpm")
+        result = diagnose(
+            record.samples,
+            fs_hz=fs_hz,
+            geometry=args.bearing,
+            rpm=rpm,
+            load_n=args.load_n,
+            model_matching=not args.no_model_matching,
+        ).to_dict()
+    except (ReaderError, ParameterError, ValueError) as exc:
+        return fail(_COMMAND, str(exc))
+    print(
+        json.dumps(result, indent=2) if args.json else _human(result, path, fs_hz, record.n_samples)
+    )
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    """Add ``diagnose`` to the ``bearing-cm`` parser."""
+    parser = subparsers.add_parser(
+        _COMMAND,
+        help="diagnose one record file (npz, npy, wav, csv, mat, json, raw)",
+        description="Diagnose one accelerometer record: healthy, outer, inner, ball or "
+        "no_call, with the evidence and, for a defect, its size.",
+    )
+    parser.add_argument("file", metavar="FILE", help="the record (format from its extension)")
+    parser.add_argument(
+        "--bearing", required=True, type=bearing_geometry, metavar="NAME",
+        help="catalogue bearing (case and spaces ignored; a unique prefix will do)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--rpm", type=positive_float, help="nominal shaft speed, rev/min (default: the file's)"
+    )
+    parser.add_argument(
+        "--fs-hz", type=positive_float, help="sampling rate, Hz (default: the file's)"
+    )
+    parser.add_argument("--load-n", type=positive_float, help="radial load, N (optional)")
+    parser.add_argument(
+        "--channel",
+        help="which series: npz array, WAV channel index, CSV column, MAT variable or DE/FE/BA",
+    )
+    parser.add_argument(
+        "--dtype", choices=("float32", "float64"), help="sample type of a raw file (.bin/.f32)"
+    )
+    parser.add_argument(
+        "--no-model-matching", action="store_true",
+        help="evidence only: no simulated signatures (faster; no size estimate)",
+    )  # fmt: skip
+    parser.add_argument("--json", action="store_true", help="print the Diagnosis JSON")
+    parser.set_defaults(func=_run)

@@ -1,0 +1,196 @@
+"""``bearing-cm diagnose FILE``: every record format, the rate and speed rules, the errors,
+and simulate -> diagnose end to end through the installed console script."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.io import savemat, wavfile
+
+from service.cli import main
+
+BEARING = "6205-2RS JEM SKF"
+FS_HZ = 12000.0
+RPM = 1797.0
+BPFO_HZ = 3.5848 * RPM / 60.0  # CWRU's drive-end bearing, outer-race order
+CONSOLE_SCRIPT = Path(sys.executable).with_name("bearing-cm")
+
+pytest.importorskip("model.diagnosis", reason="the diagnosis engine is not installed")
+if not hasattr(sys.modules["model.diagnosis"], "diagnose"):
+    pytest.skip("model.diagnosis.diagnose has not landed yet", allow_module_level=True)
+
+
+@pytest.fixture(scope="module")
+def outer_record() -> np.ndarray:
+    """Impulses at BPFO ringing a 3 kHz resonance, in noise: 2 s at 12 kHz, float32."""
+    rng = np.random.default_rng(20261213)
+    t = np.arange(int(2 * FS_HZ)) / FS_HZ
+    x = np.zeros_like(t)
+    for k in range(int(t[-1] * BPFO_HZ)):
+        start = (k + rng.normal(0.0, 0.002)) / BPFO_HZ
+        tau = t[t >= start] - start
+        x[t >= start] += np.exp(-800.0 * tau) * np.sin(2 * np.pi * 3000.0 * tau)
+    return (x + 0.05 * rng.standard_normal(t.size)).astype(np.float32)
+
+
+def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def diagnose_json(capsys: pytest.CaptureFixture[str], path: Path, *extra: str) -> dict:
+    code, out, err = run(
+        capsys, "diagnose", str(path), "--bearing", BEARING, "--no-model-matching", "--json",
+        *extra,
+    )  # fmt: skip
+    assert code == 0, err
+    return json.loads(out)
+
+
+def _write_all_formats(x: np.ndarray, directory: Path) -> dict[str, tuple[Path, list[str]]]:
+    """The same samples in each format, with the extra arguments each needs."""
+    files: dict[str, tuple[Path, list[str]]] = {}
+    path = directory / "r.npz"
+    np.savez(path, signal=x, fs=FS_HZ, rpm=RPM)
+    files["npz"] = (path, [])
+    path = directory / "r.npy"
+    np.save(path, x)
+    files["npy"] = (path, ["--fs-hz", "12000", "--rpm", "1797"])
+    path = directory / "r.wav"
+    wavfile.write(path, int(FS_HZ), x)
+    files["wav"] = (path, ["--rpm", "1797"])
+    path = directory / "r.csv"
+    rows = "\n".join(f"{i / FS_HZ!r},{float(v)!r}" for i, v in enumerate(x))
+    path.write_text("time_s,acc\n" + rows + "\n")
+    files["csv"] = (path, ["--rpm", "1797"])
+    path = directory / "r.mat"
+    savemat(path, {"X105_DE_time": x[:, None], "X105_FE_time": x[:, None], "X105RPM": RPM})
+    files["mat"] = (path, ["--fs-hz", "12000", "--channel", "DE"])
+    path = directory / "r.json"
+    path.write_text(json.dumps({"samples": x.tolist(), "fs_hz": FS_HZ, "rpm": RPM}))
+    files["json"] = (path, [])
+    path = directory / "r.f32"
+    path.write_bytes(x.tobytes())
+    files["raw"] = (path, ["--fs-hz", "12000", "--rpm", "1797", "--dtype", "float32"])
+    return files
+
+
+def test_every_format_gives_the_same_outer_race_diagnosis(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, outer_record: np.ndarray
+) -> None:
+    results = {
+        fmt: diagnose_json(capsys, path, *extra)
+        for fmt, (path, extra) in _write_all_formats(outer_record, tmp_path).items()
+    }
+    reference = results["npz"]
+    assert reference["verdict"] == "outer"
+    assert {"confidence", "shaft_speed_hz", "band_hz", "evidence", "algorithm_version"} <= set(
+        reference
+    )
+    for fmt, result in results.items():
+        assert result == reference, fmt
+
+
+def test_human_summary(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, outer_record: np.ndarray
+) -> None:
+    path = tmp_path / "rec.npz"
+    np.savez(path, signal=outer_record, fs=FS_HZ, rpm=RPM)
+    code, out, _ = run(capsys, "diagnose", str(path), "--bearing", "6205", "--no-model-matching")
+    assert code == 0
+    assert out.startswith("rec.npz: outer (confidence ")
+    assert "24000 samples at 12000 Hz" in out and "BPFO 107." in out
+
+
+def test_fs_hz_overrides_the_file_with_a_warning(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, outer_record: np.ndarray
+) -> None:
+    path = tmp_path / "rec.npz"
+    np.savez(path, signal=outer_record, fs=FS_HZ / 2, rpm=RPM)
+    code, _, err = run(
+        capsys, "diagnose", str(path), "--bearing", BEARING, "--fs-hz", "12000",
+        "--no-model-matching", "--json",
+    )  # fmt: skip
+    assert code == 0
+    assert "warning: --fs-hz 12000 overrides the file's sampling rate 6000" in err
+
+
+@pytest.mark.parametrize(
+    ("write", "extra", "message"),
+    [
+        (lambda p, x: np.save(p, x), [], r"the file gives no sampling rate: pass --fs-hz"),
+        (lambda p, x: np.save(p, x), ["--fs-hz", "12000"], r"no shaft speed: pass --rpm"),
+        (lambda p, x: p.write_bytes(b"PK\x03\x04 not a zip"), [], r"npz: not a readable zip"),
+        (lambda p, x: np.save(p, np.zeros((10, 2))), [], r"npy: array has shape \(10, 2\)"),
+    ],
+    ids=["no-fs", "no-rpm", "bad-npz", "2d-npy"],
+)
+def test_unusable_records_exit_2(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, outer_record, write, extra, message
+) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / ("r.npz" if "npz" in message else "r.npy")
+    write(path, outer_record)
+    code, out, err = run(capsys, "diagnose", str(path), "--bearing", BEARING, *extra)
+    assert (code, out) == (2, "")
+    assert err.startswith("bearing-cm diagnose: error: ")
+    assert re.search(message, err)
+
+
+def test_missing_file_and_unknown_bearing(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    code, _, err = run(capsys, "diagnose", str(tmp_path / "none.npz"), "--bearing", BEARING)
+    assert code == 2 and "no such file" in err
+    with pytest.raises(SystemExit) as info:
+        main(["diagnose", str(tmp_path / "none.npz"), "--bearing", "nope"])
+    assert info.value.code == 2
+    assert "unknown bearing 'nope'" in capsys.readouterr().err
+
+
+def test_a_record_too_short_for_the_engine_exits_2(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    path = tmp_path / "short.npz"
+    np.savez(path, signal=np.ones(10), fs=FS_HZ, rpm=RPM)
+    code, _, err = run(capsys, "diagnose", str(path), "--bearing", BEARING)
+    assert code == 2 and "bearing-cm diagnose: error: " in err
+
+
+def test_simulated_inner_race_defect_is_diagnosed_inner(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    path = tmp_path / "inner.npz"
+    code, _, err = run(
+        capsys, "simulate", "--bearing", "6205", "--rpm", "1797", "--load-n", "500",
+        "--defect", "inner", "--size-mm", "0.5", "--duration-s", "2", "--fs-hz", "20000",
+        "--out", str(path),
+    )  # fmt: skip
+    assert code == 0, err
+    assert diagnose_json(capsys, path)["verdict"] == "inner"
+
+
+@pytest.mark.slow
+def test_simulate_then_diagnose_through_the_console_script(tmp_path: Path) -> None:
+    """The installed ``bearing-cm``, as a user runs it (signature matching on)."""
+    path = tmp_path / "outer.npz"
+    simulate = [
+        str(CONSOLE_SCRIPT), "simulate", "--bearing", "6205", "--rpm", "1797", "--load-n", "500",
+        "--defect", "outer", "--size-mm", "0.5", "--duration-s", "2", "--fs-hz", "20000",
+        "--out", str(path), "--json",
+    ]  # fmt: skip
+    done = subprocess.run(simulate, capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["out"] == str(path)
+    diagnose = [str(CONSOLE_SCRIPT), "diagnose", str(path), "--bearing", BEARING, "--json"]
+    done = subprocess.run(diagnose, capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert result["verdict"] == "outer"
+    assert result["model_matching"] is True
