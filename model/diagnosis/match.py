@@ -32,6 +32,12 @@ sigma_model = :data:`MODEL_TOLERANCE_DB` (the simulator is a rigid rotor and the
 housing is not) and sigma_meas from the chi-square spread of the averaged SES, and
 enters a Huber loss so that one stray machine line cannot dominate.
 
+* **Lines the hypothesis cannot explain.** Detected, non-shaft lines of the other
+  families that lie neither on h's harmonics nor (for a modulated h) on its
+  sidebands are residuals against "absent" (one-sided, same tolerance). An inner-race
+  record seen as outer leaves BPFI and its sidebands unexplained, even where
+  2 x BPFI falls on 3 x BPFO (0.7 % apart on a 6205).
+
 Scores
 ------
 ``fit = exp(-loss_min / (2 n))`` (n = residuals used): 1 for a perfect pattern,
@@ -81,6 +87,13 @@ SIDEBAND_RATIO_FLOOR = 0.1
 DETECTION_QUANTILE = 0.99
 # Huber loss: quadratic up to this many sigma, linear beyond.
 HUBER_SIGMA = 2.0
+# A line "is on" a comb within 0.5 % of its frequency (the combs are fitted
+# independently, each with its own slip) plus one bin of the coarsest averaged SES
+# of the evidence search (segments of 8 shaft turns: f_r / 8), since a line of one
+# family is read at the nearest bin of the other family's comb, on the skirt of the
+# true line.
+EXPLAIN_REL_TOL = 0.005
+EXPLAIN_SEGMENT_REVOLUTIONS = 8.0
 # Presence: logistic in log10 p, centred on the family false-alarm level.
 PRESENCE_LOG10_P = -3.0
 PRESENCE_WIDTH = 0.5
@@ -281,6 +294,54 @@ def _signature_loss(
     return best, n
 
 
+def _comb_explains(
+    freq_hz: float, fault_hz: float, modulation_hz: float, shaft_speed_hz: float
+) -> bool:
+    """Whether ``freq_hz`` lies on ``k f_fault + m f_mod`` (|m| <= 2) within the tolerance."""
+    if fault_hz <= 0.0:
+        return False
+    tol = EXPLAIN_REL_TOL * freq_hz + shaft_speed_hz / EXPLAIN_SEGMENT_REVOLUTIONS
+    orders = (0,) if modulation_hz <= 0.0 else (0, -1, 1, -2, 2)
+    for m in orders:
+        k = round((freq_hz - m * modulation_hz) / fault_hz)
+        if k >= 1 and abs(freq_hz - (k * fault_hz + m * modulation_hz)) <= tol:
+            return True
+    return False
+
+
+def _unexplained_loss(
+    hypothesis: str, evidence: Mapping[str, Any], shaft_speed_hz: float
+) -> tuple[float, int]:
+    """Loss of the detected lines of the other families that hypothesis h leaves unexplained.
+
+    Under h the spectrum holds h's comb (harmonics, and sidebands where h is
+    modulated) and noise. A detected line of another family that is neither on h's
+    comb nor on a shaft harmonic contradicts h: it enters as a residual of its
+    amplitude against "absent", like an undetected line predicted present.
+    """
+    own = evidence.get(hypothesis)
+    f_h = float(getattr(own, "found_fault_hz", 0.0) or 0.0)
+    mod_h = float(getattr(own, "modulation_hz", 0.0) or 0.0)
+    sigma = MODEL_TOLERANCE_DB * _DB_TO_LN
+    loss, n = 0.0, 0
+    for family, other in evidence.items():
+        if family == hypothesis or other is None:
+            continue
+        dof = float(getattr(other, "dof", 2.0) or 2.0)
+        threshold = float(sstats.chi2.ppf(DETECTION_QUANTILE, dof) / dof)
+        for line in other.harmonics:
+            if line.coincident:
+                continue
+            for item in (line, *line.sidebands):
+                ratio = 10.0 ** (item.snr_db / 10.0)
+                if ratio <= threshold or _comb_explains(item.found_hz, f_h, mod_h, shaft_speed_hz):
+                    continue
+                z = 0.5 * math.log(ratio - 1.0) / sigma
+                loss += float(_huber(np.array([z]))[0])
+                n += 1
+    return loss, n
+
+
 def _presence(evidence: Any) -> float:
     log10_p = float(getattr(evidence, "log10_p", 0.0))
     if not math.isfinite(log10_p):
@@ -288,7 +349,10 @@ def _presence(evidence: Any) -> float:
     return float(1.0 / (1.0 + math.exp((log10_p - PRESENCE_LOG10_P) / PRESENCE_WIDTH)))
 
 
-def _match_one(hypothesis: str, library: SignatureLibrary, evidence: Any) -> HypothesisMatch:
+def _match_one(
+    hypothesis: str, library: SignatureLibrary, all_evidence: Mapping[str, Any]
+) -> HypothesisMatch:
+    evidence = all_evidence.get(hypothesis)
     sizes = library.sizes_mm
     signatures = library.select(hypothesis)
     uniform = tuple(1.0 / len(sizes) for _ in sizes)
@@ -307,7 +371,10 @@ def _match_one(hypothesis: str, library: SignatureLibrary, evidence: Any) -> Hyp
     if not finite:
         return HypothesisMatch(hypothesis, 0.0, 0.0, presence, 0, None, None, sizes, uniform)
     loss_min, n_min, best_sig = min(finite, key=lambda item: item[0])
-    fit = math.exp(-loss_min / (2.0 * max(n_min, 1)))
+    # Lines of other families that h cannot explain count against h's fit; they do
+    # not depend on the size, so the size posterior is unchanged by them.
+    extra_loss, n_extra = _unexplained_loss(hypothesis, all_evidence, library.shaft_speed_hz)
+    fit = math.exp(-(loss_min + extra_loss) / (2.0 * max(n_min + n_extra, 1)))
     # Posterior over sizes: likelihood exp(-loss/2), loads marginalised (uniform).
     weights = np.zeros(len(sizes))
     for loss, _, sig in finite:
@@ -318,7 +385,7 @@ def _match_one(hypothesis: str, library: SignatureLibrary, evidence: Any) -> Hyp
         score=float(presence * fit),
         fit=float(fit),
         presence=presence,
-        n_residuals=int(n_min),
+        n_residuals=int(n_min + n_extra),
         best_size_mm=best_sig.size_mm,
         best_load_n=best_sig.load_n,
         sizes_mm=sizes,
@@ -364,5 +431,5 @@ def score_signatures(
             raise ParameterError(f"evidence family must be one of {HYPOTHESES}, got {family!r}")
         if item is not None and not hasattr(item, "harmonics"):
             raise ParameterError(f"evidence[{family!r}] must be a FamilyEvidence, got {item!r}")
-    matches = {h: _match_one(h, library, evidence.get(h)) for h in library.hypotheses}
+    matches = {h: _match_one(h, library, evidence) for h in library.hypotheses}
     return MatchResult(matches=matches)

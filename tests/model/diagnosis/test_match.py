@@ -55,8 +55,9 @@ def test_simulated_defect_scores_its_own_hypothesis_highest(
     assert set(scores) == {"outer", "inner", "ball"}
     assert all(0.0 <= v <= 1.0 for v in scores.values())
     others = [v for h, v in scores.items() if h != truth]
-    assert scores[truth] > 0.9
-    assert scores[truth] > max(others)
+    assert scores[truth] > 0.5
+    # By the margin the decision asks of model matching to settle a contradiction.
+    assert scores[truth] >= 2.0 * max(others)
     assert result.best_sizes_mm[truth] in library.sizes_mm
 
 
