@@ -2,7 +2,9 @@
 
 Pipeline
 --------
-1. Speed: ``refine_speed`` on the raw record (nominal flagged as fallback).
+1. Speed: ``refine_speed`` on the raw record's FFT (nominal flagged as
+   fallback); the slip search range is 2 % plus twice the relative speed
+   uncertainty, at most 5 %.
 2. Kinematics: FTF, BPFO, BPFI, BSF at the refined speed (``model.bearing``).
 3. Cepstral pre-whitening (the raw record was tried as a second view and
    dropped: beats between its discrete lines look like envelope lines), then
@@ -46,8 +48,9 @@ import numpy as np
 
 from model.diagnosis.result import ALGORITHM_VERSION, Diagnosis, EvidenceLine
 from model.errors import ParameterError
+from model.signal._filterbank import record_spectrum, whitened_spectrum
 from model.signal._validate import positive, signal_1d
-from model.signal.bandselect import BandScan, FamilySpec, select_bands
+from model.signal.bandselect import BandScan, FamilySpec, scan_spectrum
 from model.signal.evidence import (
     DEFAULT_SLIP_TOLERANCE,
     FALSE_ALARM_PROBABILITY,
@@ -55,8 +58,7 @@ from model.signal.evidence import (
     FamilyEvidence,
     robust_log10_p,
 )
-from model.signal.speed import SpeedEstimate, refine_speed
-from model.signal.whitening import _prewhiten
+from model.signal.speed import SpeedEstimate, refine_from_spectrum
 
 # Decades of false-alarm probability by which the winner must lead a second
 # significant family (a likelihood ratio of 10, "substantial" on Jeffreys' scale).
@@ -123,7 +125,8 @@ def diagnose(
     from model.bearing.kinematics import fault_frequencies
 
     notes: list[str] = []
-    speed = refine_speed(x, fs_hz=fs, nominal_hz=nominal_hz)
+    raw = record_spectrum(x, fs)
+    speed = refine_from_spectrum(raw, nominal_hz=nominal_hz)
     if not speed.refined:
         notes.append("no shaft-rate line found: nominal speed used")
     fr = speed.shaft_speed_hz
@@ -137,14 +140,14 @@ def diagnose(
     # Only the whitened record: the raw one's discrete machine lines beat with
     # each other into envelope lines the noise law does not know (checked: the
     # raw view raised false alarms on healthy records).
-    views = {"whitened": _prewhiten(x)}
     scans = {
-        name: select_bands(v, fs_hz=fs, families=specs, shaft_speed_hz=fr, slip_tolerance=tol)
-        for name, v in views.items()
+        "whitened": scan_spectrum(
+            whitened_spectrum(raw), families=specs, shaft_speed_hz=fr, slip_tolerance=tol
+        )
     }
     evidence, view_of = _best_per_family(scans)
-    # Bonferroni over the families and the two views as well.
-    n_searches = len(specs) * len(views)
+    # Bonferroni over the families (and views) as well.
+    n_searches = len(specs) * len(scans)
     sig = {f: _significance(ev, n_searches) for f, ev in evidence.items()}
     scan = scans["whitened"]
     matches = _match(evidence, geometry, fr, load_n) if model_matching else None

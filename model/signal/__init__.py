@@ -13,8 +13,9 @@ kurtogram
     ``fast_kurtogram``: Antoni's 1/3-binary tree of spectral kurtosis, guarded
     against narrow deep bands, edge transients and single bursts.
 bandselect
-    ``select_bands``: the tree's bands scored by periodicity at the candidate
-    fault frequencies (and by kurtosis), best band per family.
+    ``select_bands``: every band of the tree demodulated and scored by
+    periodicity (comb significance at the candidate fault frequencies), best
+    band per family; the tree's kurtosis comes with it.
 speed
     ``refine_speed``: shaft speed from shaft-rate lines near the nominal value.
 evidence
@@ -23,6 +24,7 @@ evidence
     and false-alarm probability.
 """
 
+from model.signal.bandselect import BandScan, FamilySpec, segment_length_s, select_bands
 from model.signal.envelope import (
     AveragedSES,
     EnvelopeSpectrum,
@@ -32,30 +34,44 @@ from model.signal.envelope import (
 from model.signal.evidence import (
     FALSE_ALARM_PROBABILITY,
     FAMILIES,
+    ROBUST_P,
     FamilyEvidence,
     HarmonicLine,
     NormalisedSES,
     Sideband,
     normalise_ses,
+    robust_log10_p,
     search_family,
 )
+from model.signal.kurtogram import Kurtogram, fast_kurtogram
 from model.signal.spectrum import Spectrum, amplitude_spectrum
+from model.signal.speed import SpeedEstimate, refine_speed
 from model.signal.whitening import cepstral_prewhiten
 
 __all__ = [
     "FALSE_ALARM_PROBABILITY",
     "FAMILIES",
+    "ROBUST_P",
     "AveragedSES",
+    "BandScan",
     "EnvelopeSpectrum",
     "FamilyEvidence",
+    "FamilySpec",
     "HarmonicLine",
+    "Kurtogram",
     "NormalisedSES",
     "Sideband",
     "Spectrum",
+    "SpeedEstimate",
     "amplitude_spectrum",
     "averaged_ses",
     "cepstral_prewhiten",
+    "fast_kurtogram",
     "normalise_ses",
+    "refine_speed",
+    "robust_log10_p",
     "search_family",
+    "segment_length_s",
+    "select_bands",
     "squared_envelope_spectrum",
 ]

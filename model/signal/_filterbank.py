@@ -10,6 +10,7 @@ like a transient at both edges, so callers discard ``edge_samples`` at each end.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,8 +54,14 @@ def record_spectrum(samples: np.ndarray, fs_hz: float) -> RecordSpectrum:
     return RecordSpectrum(bins=bins, n_fft=n_fft, n_samples=n, fs_hz=fs_hz)
 
 
-def band_envelope(spec: RecordSpectrum, band_hz: tuple[float, float]) -> BandEnvelope:
-    """Complex envelope of ``band_hz`` (analytic, base band, amplitude in signal units)."""
+def band_envelope(
+    spec: RecordSpectrum, band_hz: tuple[float, float], *, max_cyclic_hz: float | None = None
+) -> BandEnvelope:
+    """Complex envelope of ``band_hz`` (analytic, base band, amplitude in signal units).
+
+    The squared envelope is free of aliasing below ``max_cyclic_hz`` (default:
+    the band width, i.e. everywhere): the rate is band width + that reach.
+    """
     lo, hi = band_hz
     df = spec.resolution_hz
     i_lo = max(int(np.ceil(lo / df)), 1)
@@ -62,7 +69,8 @@ def band_envelope(spec: RecordSpectrum, band_hz: tuple[float, float]) -> BandEnv
     n_band = max(i_hi - i_lo + 1, 2)
     i_hi = i_lo + n_band - 1
     sel = spec.bins[i_lo : i_hi + 1] * _taper(n_band)
-    n_out = sfft.next_fast_len(2 * n_band)
+    n_reach = n_band if max_cyclic_hz is None else min(int(np.ceil(max_cyclic_hz / df)) + 1, n_band)
+    n_out = sfft.next_fast_len(n_band + n_reach)
     buf = np.zeros(n_out, dtype=np.complex128)
     # Band centre at zero frequency: positive half first, negative half wrapped.
     half = n_band // 2
@@ -81,6 +89,7 @@ def band_envelope(spec: RecordSpectrum, band_hz: tuple[float, float]) -> BandEnv
     )
 
 
+@functools.lru_cache(maxsize=64)
 def _taper(n: int) -> np.ndarray:
     n_taper = int(n * _TAPER_FRACTION)
     w = np.ones(n)
@@ -88,4 +97,18 @@ def _taper(n: int) -> np.ndarray:
         ramp = 0.5 - 0.5 * np.cos(np.pi * (np.arange(n_taper) + 0.5) / n_taper)
         w[:n_taper] = ramp
         w[n - n_taper :] = ramp[::-1]
+    w.setflags(write=False)
     return w
+
+
+def whitened_spectrum(raw: RecordSpectrum) -> RecordSpectrum:
+    """Spectrum of the cepstrally pre-whitened record, ``X / |X|``, unit variance.
+
+    Equal to ``record_spectrum(cepstral_prewhiten(x))`` up to the truncation of
+    the zero padding, without the two extra FFTs.
+    """
+    mag = np.abs(raw.bins)
+    floor = 1e-12 * max(float(np.median(mag)), np.finfo(float).tiny)
+    bins = raw.bins / np.maximum(mag, floor) * np.sqrt(raw.n_fft)
+    bins[0] = 0.0
+    return RecordSpectrum(bins=bins, n_fft=raw.n_fft, n_samples=raw.n_samples, fs_hz=raw.fs_hz)

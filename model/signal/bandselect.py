@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from model.errors import ParameterError
-from model.signal._filterbank import band_envelope, record_spectrum
+from model.signal._filterbank import RecordSpectrum, band_envelope, record_spectrum
 from model.signal._validate import positive, signal_1d
 from model.signal.envelope import averaged_ses
 from model.signal.evidence import (
@@ -134,21 +134,40 @@ def select_bands(
         raise ParameterError(f"families must be unique members of {FAMILIES}, got {names!r}")
     if not 0.0 < slip_tolerance <= 0.2:
         raise ParameterError(f"slip_tolerance must be in (0, 0.2], got {slip_tolerance!r}")
-    seg_s = segment_length_s(x.size / fs, fr)
-    reach = max(s.reach_hz(slip_tolerance) for s in specs)
+    return scan_spectrum(
+        record_spectrum(x, fs),
+        families=specs,
+        shaft_speed_hz=fr,
+        slip_tolerance=slip_tolerance,
+        max_level=max_level,
+    )
+
+
+def scan_spectrum(
+    spec: RecordSpectrum,
+    *,
+    families: tuple[FamilySpec, ...],
+    shaft_speed_hz: float,
+    slip_tolerance: float,
+    max_level: int = DEFAULT_MAX_LEVEL,
+) -> BandScan:
+    """``select_bands`` on a record's FFT (arguments already checked)."""
+    fs = spec.fs_hz
+    fr = shaft_speed_hz
+    seg_s = segment_length_s(spec.n_samples / fs, fr)
+    reach = max(s.reach_hz(slip_tolerance) for s in families)
     need = reach + (_FLOOR_BINS // 2 + 2) / seg_s
     if need > fs / 2:
         raise ParameterError(f"fs_hz = {fs:g} is too low for fault combs reaching {need:.1f} Hz")
     bands = list(tree_bands(fs, min_bandwidth_hz=need, max_level=max_level))
-    spec = record_spectrum(x, fs)
     kurt = np.empty(len(bands))
-    logp = np.zeros((len(bands), len(specs)))
+    logp = np.zeros((len(bands), len(families)))
     best: dict[str, FamilyEvidence] = {}
     for i, (_lv, lo, hi) in enumerate(bands):
-        env = band_envelope(spec, (lo, hi))
+        env = band_envelope(spec, (lo, hi), max_cyclic_hz=need)
         kurt[i] = envelope_kurtosis(env)
         nses = normalise_ses(averaged_ses(env, segment_s=seg_s), max_frequency_hz=reach)
-        for j, fam in enumerate(specs):
+        for j, fam in enumerate(families):
             ev = search_family(
                 nses,
                 family=fam.family,
@@ -168,4 +187,5 @@ def select_bands(
     kg = Kurtogram(
         level=arr[:, 0], band_lo_hz=arr[:, 1], band_hi_hz=arr[:, 2], kurtosis=kurt, fs_hz=fs
     )
+    names = tuple(f.family for f in families)
     return BandScan(kurtogram=kg, log10_p=logp, families=names, evidence=best, segment_s=seg_s)

@@ -9,6 +9,7 @@ lets detection thresholds be set from a false-alarm probability.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -146,10 +147,17 @@ def averaged_ses(env: BandEnvelope, *, segment_s: float) -> AveragedSES:
     starts = np.arange(n_seg) * hop
     segs = sq[starts[:, None] + np.arange(nper)[None, :]]
     segs = segs - segs.mean(axis=1, keepdims=True)
-    w = np.hanning(nper)
+    w = _hann(nper)
     nfft = sfft.next_fast_len(nper, real=True)
     spec = sfft.rfft(segs * w, n=nfft, axis=-1)
     power = (np.abs(spec) ** 2).mean(axis=0) * (2.0 / w.sum() ** 2)
     freq = np.arange(power.size) * (env.fs_hz / nfft)
     dof = 2.0 * n_seg / (1.0 + 2.0 * _HANN_OVERLAP_CORR**2) if n_seg > 1 else 2.0
     return AveragedSES(frequency_hz=freq, power=power, dof=dof, band_hz=env.band_hz)
+
+
+@functools.lru_cache(maxsize=64)
+def _hann(n: int) -> np.ndarray:
+    w = np.hanning(n)
+    w.setflags(write=False)
+    return w

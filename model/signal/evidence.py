@@ -39,6 +39,7 @@ more than one line. ``n_hits`` counts the lines above ``DETECTION_QUANTILE``.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -146,9 +147,16 @@ class NormalisedSES:
         return float(self.frequency_hz[1] - self.frequency_hz[0])
 
 
+@functools.lru_cache(maxsize=256)
 def detection_ratio(dof: float) -> float:
     """Normalised power above which a bin counts as a line (``DETECTION_QUANTILE``)."""
     return float(sstats.chi2.ppf(DETECTION_QUANTILE, dof) / dof)
+
+
+@functools.lru_cache(maxsize=256)
+def _median_to_mean(dof: float) -> float:
+    """Median of ``chi2(dof) / dof``: turns a median floor into a mean floor."""
+    return float(sstats.chi2.ppf(0.5, dof) / dof)
 
 
 def normalise_ses(ses: AveragedSES, *, max_frequency_hz: float) -> NormalisedSES:
@@ -173,7 +181,7 @@ def normalise_ses(ses: AveragedSES, *, max_frequency_hz: float) -> NormalisedSES
     power = ses.power[:n]
     med = ndi.median_filter(power, size=_FLOOR_BINS, mode="nearest")
     # Median of chi2(dof)/dof, so that floor estimates the mean.
-    med_to_mean = float(sstats.chi2.ppf(0.5, ses.dof) / ses.dof)
+    med_to_mean = _median_to_mean(ses.dof)
     floor = np.maximum(med / med_to_mean, np.finfo(float).tiny)
     ratio = power / floor
     # The DC region holds the envelope's mean leakage, not evidence.
@@ -357,39 +365,41 @@ def _lines(
     coincident_row: np.ndarray,
     orders: np.ndarray,
 ) -> tuple[HarmonicLine, ...]:
-    lines = []
     n_o = orders.size
+    # Every (harmonic, order) term at once: shape (K, n_o), order 0 first.
+    f_terms = ks[:, None] * f_star + orders[None, :] * mod_hz
+    found, amp, snr = _peaks(nses, f_terms)
+    lines = []
+    sb_cols = sorted(range(1, n_o), key=lambda j: orders[j])
     for i, k in enumerate(ks):
-        found, amp, snr = _peak(nses, k * f_star)
         sbs = tuple(
-            Sideband(int(m), mod_hz, *_peak(nses, k * f_star + m * mod_hz)) for m in orders[1:]
+            Sideband(int(orders[j]), mod_hz, float(found[i, j]), float(amp[i, j]), float(snr[i, j]))
+            for j in sb_cols
         )
         lines.append(
             HarmonicLine(
                 harmonic=int(k),
                 expected_hz=float(k * f0),
-                found_hz=found,
-                amplitude=amp,
-                snr_db=snr,
+                found_hz=float(found[i, 0]),
+                amplitude=float(amp[i, 0]),
+                snr_db=float(snr[i, 0]),
                 coincident=bool(coincident_row[i * n_o]),
-                sidebands=tuple(sorted(sbs, key=lambda s: s.order)),
+                sidebands=sbs,
             )
         )
     del m_sb
     return tuple(lines)
 
 
-def _peak(nses: NormalisedSES, f_hz: float) -> tuple[float, float, float]:
-    """Largest bin within one bin of ``f_hz``: (found_hz, power, snr_db)."""
+def _peaks(nses: NormalisedSES, f_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Largest bin within one bin of each ``f_hz``: (found_hz, power, snr_db), same shape."""
     df = nses.resolution_hz
-    i = int(np.rint(f_hz / df))
-    lo, hi = max(i - 1, 0), min(i + 2, nses.ratio.size)
-    j = lo + int(np.argmax(nses.ratio[lo:hi]))
-    return (
-        float(nses.frequency_hz[j]),
-        float(nses.power[j]),
-        float(10.0 * np.log10(max(nses.ratio[j], 1e-12))),
-    )
+    last = nses.ratio.size - 1
+    i = np.clip(np.rint(f_hz / df).astype(int), 1, last - 1)
+    cand = i[..., None] + np.array([-1, 0, 1])
+    j = np.take_along_axis(cand, np.argmax(nses.ratio[cand], axis=-1)[..., None], -1)[..., 0]
+    snr = 10.0 * np.log10(np.maximum(nses.ratio[j], 1e-12))
+    return nses.frequency_hz[j], nses.power[j], snr
 
 
 def _empty(family: str, f0: float, mod: float, nses: NormalisedSES) -> FamilyEvidence:

@@ -15,10 +15,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.fft as sfft
 import scipy.ndimage as ndi
 
 from model.errors import ParameterError
+from model.signal._filterbank import RecordSpectrum, record_spectrum
 from model.signal._validate import positive, signal_1d
 
 # Harmonics of the shaft rate used.
@@ -29,8 +29,6 @@ N_SHAFT_HARMONICS = 4
 MIN_LINE_RATIO = 10.0
 # Bins of the moving median used for the floor (odd).
 _FLOOR_BINS = 61
-# Zero padding of the spectrum (interpolates the peak position).
-_PAD = 4
 
 
 @dataclass(frozen=True)
@@ -100,31 +98,43 @@ def refine_speed(
     f_top = N_SHAFT_HARMONICS * f_nom * (1 + search_fraction)
     if f_top >= fs / 2:
         raise ParameterError(f"nominal_hz = {f_nom:g} is too high for fs_hz = {fs:g}")
-    res = fs / x.size
+    return refine_from_spectrum(
+        record_spectrum(x, fs), nominal_hz=f_nom, search_fraction=search_fraction
+    )
+
+
+def refine_from_spectrum(
+    raw: RecordSpectrum, *, nominal_hz: float, search_fraction: float = 0.1
+) -> SpeedEstimate:
+    """``refine_speed`` on a record's FFT (arguments already checked)."""
+    f_nom = nominal_hz
+    res = raw.resolution_hz
     unc_nominal = search_fraction * f_nom / np.sqrt(3.0)
     fallback = SpeedEstimate(f_nom, unc_nominal, f_nom, False, 0)
     if f_nom * (1 - search_fraction) < 8 * res:
         return fallback
-    n_fft = sfft.next_fast_len(_PAD * x.size, real=True)
-    df = fs / n_fft
-    n_keep = int((f_top + _FLOOR_BINS * res) / df) + 2
-    w = np.hanning(x.size)
-    power = np.abs(sfft.rfft((x - x.mean()) * w, n=n_fft)[:n_keep]) ** 2
-    floor_bins = _FLOOR_BINS * _PAD | 1
-    floor = ndi.median_filter(power, size=floor_bins, mode="nearest") / np.log(2.0)
+    f_top = N_SHAFT_HARMONICS * f_nom * (1 + search_fraction)
+    n_keep = min(int(f_top / res) + _FLOOR_BINS + 2, raw.bins.size - 1)
+    b = raw.bins[: n_keep + 1]
+    # Hann window applied in the frequency domain: X_w[k] = X[k]/2 - (X[k-1] + X[k+1])/4.
+    hann = 0.5 * b[1:-1] - 0.25 * (b[:-2] + b[2:])
+    power = np.concatenate(([0.0], np.abs(hann) ** 2))
+    floor = ndi.median_filter(power, size=_FLOOR_BINS, mode="nearest") / np.log(2.0)
     ratio = power / np.maximum(floor, np.finfo(float).tiny)
-    step = df / N_SHAFT_HARMONICS
+    step = res / N_SHAFT_HARMONICS
     grid = np.arange(f_nom * (1 - search_fraction), f_nom * (1 + search_fraction), step)
     h = np.arange(1, N_SHAFT_HARMONICS + 1)
-    idx = np.rint(grid[:, None] * h[None, :] / df).astype(int)
-    log_r = np.log(np.maximum(ratio[idx], 1.0))
+    idx = np.clip(np.rint(grid[:, None] * h[None, :] / res).astype(int), 0, ratio.size - 1)
+    # A line between two bins: the larger neighbour (Hann main lobe spans both).
+    r = np.maximum(ratio[idx], ratio[np.minimum(idx + 1, ratio.size - 1)])
+    log_r = np.log(np.maximum(r, 1.0))
     score = log_r.sum(axis=1)
-    b = int(np.argmax(score))
-    found = log_r[b] >= np.log(MIN_LINE_RATIO)
+    best = int(np.argmax(score))
+    found = log_r[best] >= np.log(MIN_LINE_RATIO)
     # The 1x line and at least one more harmonic: a lone line in range is not
     # a shaft comb (mains, a structural mode, a fault line's neighbour).
-    if not found[0] or found.sum() < 2 or log_r[b].mean() < 0.5 * np.log(MIN_LINE_RATIO):
+    if not found[0] or found.sum() < 2 or log_r[best].mean() < 0.5 * np.log(MIN_LINE_RATIO):
         return fallback
     h_max = int(h[found].max())
     unc = res / (np.sqrt(12.0) * h_max)
-    return SpeedEstimate(float(grid[b]), float(unc), f_nom, True, int(found.sum()))
+    return SpeedEstimate(float(grid[best]), float(unc), f_nom, True, int(found.sum()))
