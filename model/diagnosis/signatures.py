@@ -480,6 +480,7 @@ def library_key(
 
 _CACHE: OrderedDict[str, SignatureLibrary] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
+_BUILD_LOCKS: dict[str, threading.Lock] = {}
 _STATS = {"hits": 0, "misses": 0, "store_hits": 0, "simulations": 0}
 
 
@@ -565,13 +566,53 @@ def build_signature_library(
     if store is not None and not isinstance(store, SignatureStore):
         raise ParameterError(f"store must implement get(key) and put(key, value), got {store!r}")
     key = library_key(geometry, shaft_speed_hz=speed, load_n=load_n, sizes_mm=sizes)
+    cached = _memory_get(key)
+    if cached is not None:
+        return cached
+    # One build per key at a time: concurrent requests for the same operating point
+    # (worker threads of the service) wait for the first instead of simulating too.
+    with _key_lock(key):
+        cached = _memory_get(key, count_miss=False)
+        if cached is not None:
+            return cached
+        return _build(geometry, key, speed, load_n, sizes, store)
+
+
+def _memory_get(key: str, *, count_miss: bool = True) -> SignatureLibrary | None:
     with _CACHE_LOCK:
         cached = _CACHE.get(key)
         if cached is not None:
             _CACHE.move_to_end(key)
             _STATS["hits"] += 1
-            return cached
-        _STATS["misses"] += 1
+        elif count_miss:
+            _STATS["misses"] += 1
+        return cached
+
+
+def _key_lock(key: str) -> threading.Lock:
+    with _CACHE_LOCK:
+        lock = _BUILD_LOCKS.get(key)
+        if lock is None:
+            lock = _BUILD_LOCKS[key] = threading.Lock()
+            while len(_BUILD_LOCKS) > 4 * LRU_SIZE:
+                # Forget the oldest lock that nobody holds.
+                for old, held in list(_BUILD_LOCKS.items()):
+                    if old != key and not held.locked():
+                        del _BUILD_LOCKS[old]
+                        break
+                else:
+                    break
+        return lock
+
+
+def _build(
+    geometry: Any,
+    key: str,
+    speed: float,
+    load_n: float | None,
+    sizes: tuple[float, ...],
+    store: SignatureStore | None,
+) -> SignatureLibrary:
     library = _from_store(store, key) if store is not None else None
     if library is not None:
         with _CACHE_LOCK:

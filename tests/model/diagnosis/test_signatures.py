@@ -227,3 +227,24 @@ def test_from_dict_rejects_malformed_data() -> None:
         SignatureLibrary.from_dict({"version": "other"})
     with pytest.raises(ParameterError, match="Signature"):
         Signature.from_dict({"hypothesis": "outer"})
+
+
+def test_concurrent_requests_for_one_operating_point_simulate_once(geometry, counted) -> None:
+    import threading
+
+    out: list[SignatureLibrary] = []
+
+    def build() -> None:
+        out.append(
+            build_signature_library(
+                geometry, shaft_speed_hz=30.0, load_n=200.0, sizes_mm=(0.2, 0.8)
+            )
+        )
+
+    threads = [threading.Thread(target=build) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert counted["n"] == 1
+    assert all(lib is out[0] for lib in out)
