@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import zipfile
-import zlib
 from typing import IO, Any
 
 import numpy as np
@@ -121,7 +120,9 @@ class _Member:
 def _open_zip(f: IO[bytes]) -> zipfile.ZipFile:
     try:
         return zipfile.ZipFile(f)
-    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, ValueError, EOFError) as exc:
+    except MemoryError:
+        raise
+    except Exception as exc:  # BadZipFile, OSError, ValueError, EOFError, ...
         raise ReaderError(f"npz: not a readable zip archive: {exc}", source_format="npz") from exc
 
 
@@ -188,15 +189,11 @@ def decode_npz(
             values = signal.read()
         except ReaderError:
             raise
-        except (
-            zipfile.BadZipFile,
-            zlib.error,
-            OSError,
-            EOFError,
-            ValueError,
-            NotImplementedError,
-        ) as exc:
-            # a corrupt member: bad CRC, a truncated deflate stream, an unknown compression
+        except MemoryError:
+            raise
+        except Exception as exc:
+            # zipfile raises BadZipFile, zlib/lzma errors, RuntimeError (an encrypted member),
+            # NotImplementedError (an unknown compression), EOFError, ... on a damaged archive
             raise ReaderError(f"npz: damaged archive: {exc}", source_format="npz") from exc
     others = sorted(n for n in members if n != signal.name and n not in _FS_NAMES + _RPM_NAMES)
     return finish(

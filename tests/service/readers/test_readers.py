@@ -348,15 +348,32 @@ def test_wav_stereo_needs_a_channel(samples: np.ndarray) -> None:
 def test_rejects_malformed_wav(samples: np.ndarray) -> None:
     data = encode_wav(samples, 12000)
     with pytest.raises(ReaderError, match=r"wav: not a WAV file \(no RIFF/WAVE header\)"):
-        decode_samples(b"RIFX" + data[4:8] + b"AVI " + data[12:], content_type=WAV)
-    with pytest.raises(ReaderError, match=r"wav: unreadable WAV file"):
+        decode_samples(data[:8] + b"AVI " + data[12:], content_type=WAV)
+    with pytest.raises(ReaderError, match=r"wav: not a WAV file .*big-endian RIFX"):
+        decode_samples(b"RIFX" + data[4:], content_type=WAV)
+    with pytest.raises(ReaderError, match=r"wav: truncated file: the fmt chunk declares 18"):
         decode_samples(data[:30], content_type=WAV)
+    with pytest.raises(ReaderError, match=r"wav: no data chunk"):
+        decode_samples(data[:38], content_type=WAV)
+    with pytest.raises(ReaderError, match=r"wav: truncated file: the data chunk declares 16384"):
+        decode_samples(data[:-100], content_type=WAV)
+    with pytest.raises(ReaderError, match=r"wav: bad fmt chunk \(0 channels"):
+        decode_samples(data[:22] + b"\0\0" + data[24:], content_type=WAV)
     nan = samples.copy()
     nan[5] = np.nan
     with pytest.raises(ReaderError, match=r"wav: channel 0: sample 5 is NaN"):
         decode_samples(encode_wav(nan, 12000), content_type=WAV)
-    with pytest.raises(TooManySamples, match=r"wav: channel 0 holds 4096 samples"):
+    with pytest.raises(TooManySamples, match=r"wav: data chunk holds 4096 samples"):
         decode_samples(data, content_type=WAV, max_samples=1000)
+
+
+def test_wav_with_extra_chunks_decodes_without_warnings(samples: np.ndarray) -> None:
+    data = encode_wav(samples, 12000)
+    listing = b"LIST" + (5).to_bytes(4, "little") + b"INFOx\0"  # odd size: one pad byte
+    data = data[:4] + (len(data) - 8 + len(listing)).to_bytes(4, "little") + data[8:]
+    fmt_end = 12 + 8 + int.from_bytes(data[16:20], "little")
+    tagged = data[:fmt_end] + listing + data[fmt_end:]
+    assert_exact(decode_samples(tagged, content_type=WAV), samples)
 
 
 # --- csv -------------------------------------------------------------------------------
