@@ -32,20 +32,13 @@ from service.evaluation.runner import (
     RecordResult,
     RecordTask,
     content_hash,
+    content_type_for,
     error_result,
     result_from_diagnosis,
 )
 
 RETRY_STATUS = frozenset({429, 500, 502, 503, 504})
-# Media types of the self-describing formats (service/readers), by file extension.
-CONTENT_TYPES = {
-    ".npz": "application/x-npz",
-    ".npy": "application/x-npy",
-    ".json": "application/json",
-    ".wav": "audio/wav",
-    ".csv": "text/csv",
-    ".mat": "application/x-matlab-data",
-}
+RERUN_ATTEMPTS = 3
 _MM = 1e-3
 
 
@@ -95,7 +88,7 @@ def run_on_server(
     api_key: str,
     geometries: Mapping[str, BearingGeometry],
     concurrency: int = 4,
-    retries: int = 8,
+    retries: int = 12,
     backoff_s: float = 0.25,
     max_backoff_s: float = 8.0,
     timeout_s: float = 300.0,
@@ -145,45 +138,54 @@ def _score(api: _Api, task: RecordTask, bearing: str) -> RecordResult:
         params["rpm"] = spec.rpm
     if spec.load_n is not None:
         params["load_n"] = spec.load_n
-    if not task.model_matching:
-        params["model_matching"] = "false"
-    filename = PurePath(spec.file).name
     headers = {
         "Idempotency-Key": idempotency_key(data, params),
-        "Content-Type": CONTENT_TYPES.get(
-            PurePath(filename).suffix.lower(), "application/octet-stream"
-        ),
+        "Content-Type": content_type_for(PurePath(spec.file).name),
     }
-    response = api.request(
-        "POST",
-        "/v1/records",
-        params={**params, "filename": filename},
-        content=data,
-        headers=headers,
-    )
-    if response.status_code not in (200, 201):
-        return error_result(
-            task, f"POST /v1/records: HTTP {response.status_code}: {_detail(response)}"
-        )
-    record = response.json()
-    record_id = str(record.get("id") or record.get("record", {}).get("id"))
-    # Read the stored diagnosis back: what a later client would see.
-    got = api.request("GET", f"/v1/records/{record_id}/diagnosis")
-    if got.status_code != 200:
-        return error_result(
-            task, f"GET /v1/records/{record_id}/diagnosis: HTTP {got.status_code}: {_detail(got)}"
-        )
-    diagnosis = got.json()
-    if not task.model_matching and diagnosis.get("model_matching") not in (False, None):
-        return error_result(task, "the server ignored model_matching=false")
-    stored = record.get("record", record)
+    posted = api.request("POST", "/v1/records", params=params, content=data, headers=headers)
+    if posted.status_code not in (200, 201):
+        return error_result(task, f"POST /v1/records: HTTP {posted.status_code}: {_detail(posted)}")
+    record = posted.json()
+    record_id = str(record["id"])
+    diagnosis = _latest_diagnosis(api, record_id)
+    reruns = 0
+    while diagnosis is None or _model_matching(diagnosis) != task.model_matching:
+        if reruns == RERUN_ATTEMPTS:
+            return error_result(task, f"record {record_id}: no diagnosis as asked after re-runs")
+        reruns += 1
+        # Not diagnosed on ingest, or not as asked, or the run was lost with a crashed
+        # server (a 201 can precede the commit): run it as asked, then read it back.
+        body = {"model_matching": task.model_matching, "load_n": spec.load_n}
+        rerun = api.request("POST", f"/v1/records/{record_id}/diagnoses", json=body)
+        if rerun.status_code != 201:
+            return error_result(
+                task,
+                f"POST /v1/records/{record_id}/diagnoses: HTTP {rerun.status_code}: "
+                f"{_detail(rerun)}",
+            )
+        diagnosis = _latest_diagnosis(api, record_id)
     return result_from_diagnosis(
         task,
         diagnosis,
-        fs_hz=_float(stored.get("fs_hz"), spec.fs_hz),
-        rpm=_float(stored.get("rpm"), spec.rpm),
+        fs_hz=_float(record.get("fs_hz"), spec.fs_hz),
+        rpm=_float(record.get("rpm"), spec.rpm),
         record_id=record_id,
     )
+
+
+def _latest_diagnosis(api: _Api, record_id: str) -> dict[str, Any] | None:
+    """The stored diagnosis as a later client reads it (None: there is none yet)."""
+    got = api.request("GET", f"/v1/records/{record_id}/diagnosis")
+    if got.status_code == 404:
+        return None
+    if got.status_code != 200:
+        raise ServerError(f"GET /v1/records/{record_id}/diagnosis: HTTP {got.status_code}")
+    return dict(got.json())
+
+
+def _model_matching(diagnosis: Mapping[str, Any]) -> bool | None:
+    parameters = diagnosis.get("parameters") or {}
+    return parameters.get("model_matching", diagnosis.get("model_matching"))
 
 
 def _server_bearings(

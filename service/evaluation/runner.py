@@ -12,11 +12,21 @@ import io
 import math
 import traceback
 from dataclasses import dataclass, field
-from pathlib import Path
+from pathlib import Path, PurePath
 from typing import Any
 
 from model.bearing import BearingGeometry
 from service.evaluation.dataset import RecordSpec
+
+# Media types of the self-describing formats (service/readers), by file extension.
+CONTENT_TYPES = {
+    ".npz": "application/x-npz",
+    ".npy": "application/x-npy",
+    ".json": "application/json",
+    ".wav": "audio/wav",
+    ".csv": "text/csv",
+    ".mat": "application/x-matlab-data",
+}
 
 # Diagnosis fields kept beside the DESIGN.md record fields (the report shows them).
 DIAGNOSIS_EXTRAS = (
@@ -193,11 +203,16 @@ def _decode(data: bytes, spec: RecordSpec) -> tuple[Any, float | None, float | N
     try:
         from service.readers import decode_samples
     except ImportError:  # the readers package is optional here: npz is read directly
-        decode_samples = None
-    if decode_samples is not None:
-        decoded = decode_samples(data, filename=Path(spec.file).name)
-        return decoded.samples, decoded.fs_hz, decoded.rpm
-    return _decode_npz(data)
+        return _decode_npz(data)
+    # The same content type the server mode sends, so both decode the bytes alike.
+    name = PurePath(spec.file).name
+    decoded = decode_samples(data, content_type=content_type_for(name), filename=name)
+    return decoded.samples, decoded.fs_hz, decoded.rpm
+
+
+def content_type_for(filename: str) -> str:
+    """Media type of a record file, from its extension (octet-stream: raw float32)."""
+    return CONTENT_TYPES.get(PurePath(filename).suffix.lower(), "application/octet-stream")
 
 
 def _decode_npz(data: bytes) -> tuple[Any, float | None, float | None]:
