@@ -98,7 +98,9 @@ class _Cursor:
 def _byte_order(header: bytes) -> str:
     if len(header) < HEADER_BYTES:
         raise ReaderError(
-            "mat: truncated file (the 128-byte header is cut off)", source_format=_FMT
+            f"mat: {len(header)} bytes is too short for a MATLAB v5 file (its header alone is "
+            "128 bytes; v4 files are not read)",
+            source_format=_FMT,
         )
     order = {b"IM": "<", b"MI": ">"}.get(header[126:128])
     if order is None or int(np.frombuffer(header, f"{order}u2", 1, 124)[0]) != 0x0100:

@@ -522,6 +522,40 @@ def test_mat_single_series_float32_and_fs(samples: np.ndarray, encode) -> None: 
     assert (record.channel, record.fs_hz, record.metadata["dtype"]) == ("acc", 25600.0, "float32")
 
 
+def _mat_element(order: str, mdtype: int, payload: bytes, *, small: bool = False) -> bytes:
+    if small:  # tag and up to 4 bytes of data in one 8-byte word
+        word = np.array([(len(payload) << 16) | mdtype], f"{order}u4").tobytes()
+        return word + payload.ljust(4, b"\0")
+    tag = np.array([mdtype, len(payload)], f"{order}u4").tobytes()
+    return tag + payload + b"\0" * (-len(payload) % 8)
+
+
+def _matlab_file(order: str, name: str, data: np.ndarray, mdtype: int, *, small=False) -> bytes:
+    """One double-class variable as MATLAB writes it: its data may be stored as integers."""
+    flags = _mat_element(order, 6, np.array([6, 0], f"{order}u4").tobytes())  # class double
+    dims = _mat_element(order, 5, np.array([1, data.size], f"{order}i4").tobytes())
+    label = _mat_element(order, 1, name.encode())
+    real = _mat_element(
+        order, mdtype, data.astype(data.dtype.newbyteorder(order)).tobytes(), small=small
+    )
+    matrix = _mat_element(order, 14, flags + dims + label + real)
+    header = b"MATLAB 5.0 MAT-file, Platform: SOL2".ljust(124)
+    header += np.array([0x0100], f"{order}u2").tobytes() + (b"IM" if order == "<" else b"MI")
+    return header + matrix
+
+
+@pytest.mark.parametrize("order", ["<", ">"])
+def test_mat_reads_matlab_compact_storage_in_either_byte_order(order: str) -> None:
+    # MATLAB stores integer-valued doubles as the smallest integer type that holds them.
+    values = np.array([1, 200, 3, 255, 0, 17], dtype=np.uint8)
+    record = decode_samples(_matlab_file(order, "acc", values, 2), content_type=MAT)
+    assert_exact(record, values.astype(np.float64))
+    assert record.metadata["dtype"] == "float64"
+    short = np.array([-3, 7], dtype=np.int16)  # 4 bytes: a small data element
+    record = decode_samples(_matlab_file(order, "x", short, 3, small=True), content_type=MAT)
+    assert_exact(record, short.astype(np.float64))
+
+
 def test_mat_picks_the_rpm_of_the_chosen_record(samples: np.ndarray) -> None:
     arrays = {**_cwru(samples), "X099_DE_time": samples[:, None], "X099RPM": np.array([[1750.0]])}
     data = encode_mat(arrays)
