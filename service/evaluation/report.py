@@ -173,7 +173,7 @@ def _misclassified(r: RecordResult) -> list[str]:
         "",
         f"label **{r.label}**, predicted **{r.predicted}** "
         f"(confidence {_fmt(r.confidence)}); rpm {_fmt(r.rpm)}, fs {_fmt(r.fs_hz)} Hz, "
-        f"shaft speed found {_fmt(r.diagnosis.get('shaft_speed_hz'))} Hz, "
+        f"shaft speed found {_hz(r.diagnosis.get('shaft_speed_hz'), 2)} Hz, "
         f"band {_band(r.diagnosis.get('band_hz'))}",
     ]
     match = r.diagnosis.get("signature_match") or {}
@@ -189,8 +189,8 @@ def _misclassified(r: RecordResult) -> list[str]:
         for line in evidence[:MAX_EVIDENCE_LINES]:
             lines.append(
                 f"| {line.get('family')} | {line.get('harmonic')} | "
-                f"{_fmt(line.get('expected_hz'))} | {_fmt(line.get('found_hz'))} | "
-                f"{_fmt(line.get('snr_db'))} |"
+                f"{_hz(line.get('expected_hz'))} | {_hz(line.get('found_hz'))} | "
+                f"{_hz(line.get('snr_db'))} |"
             )
         if len(evidence) > MAX_EVIDENCE_LINES:
             lines.append(f"\n({len(evidence) - MAX_EVIDENCE_LINES} more lines)")
@@ -216,6 +216,10 @@ def _band(band: Any) -> str:
     if not band or len(band) != 2 or None in band:
         return "-"
     return f"{band[0]:.0f}-{band[1]:.0f} Hz"
+
+
+def _hz(value: Any, decimals: int = 1) -> str:
+    return "-" if value is None else f"{float(value):.{decimals}f}"
 
 
 def _fmt(value: Any) -> str:
