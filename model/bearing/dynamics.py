@@ -225,11 +225,23 @@ def equations_of_motion(time_s: float, state: FloatArray, params: DynamicsParame
 
 @numba.njit(cache=True, inline="always")
 def _frame(t, p, mode):
-    # Cage orientation and the defect phase of ball 0 at time t; the RK4 stages of one
-    # step share the mid-step frame, and a step's end frame starts the next step.
+    # Cage orientation and the defect phase of ball 0 at time t.
     cage = p[5] * t + p[6]
     period = math.pi if mode == 2 else 2.0 * math.pi
     return math.cos(cage), math.sin(cage), (p[7] * t + p[8]) % period
+
+
+@numba.njit(cache=True, inline="always")
+def _advance(frame, cos_half, sin_half, dpsi, period):
+    # The frame half a step later, by rotation instead of cos/sin; the kernel recomputes
+    # it exactly once per output sample, so rounding cannot accumulate.
+    c0, s0, psi0 = frame
+    psi = psi0 + dpsi
+    if psi >= period:
+        psi -= period
+    elif psi < 0.0:
+        psi += period
+    return c0 * cos_half - s0 * sin_half, s0 * cos_half + c0 * sin_half, psi
 
 
 @numba.njit(cache=True, inline="always")
@@ -283,7 +295,11 @@ def _integrate_kernel(cases, params, modes, n_balls, state0, dt, n_sub, n_skip, 
         x, vx, y, vy = state0[case, 0], state0[case, 1], state0[case, 2], state0[case, 3]
         step = 0
         ctx = (p, mode, offsets, cos_off, sin_off)
-        _, ax, _, ay = _slope(x, vx, y, vy, 0.0, 0.0, 0.0, 0.0, 0.0, _frame(0.0, p, mode), ctx)
+        start = _frame(0.0, p, mode)
+        _, ax, _, ay = _slope(x, vx, y, vy, 0.0, 0.0, 0.0, 0.0, 0.0, start, ctx)
+        cos_half, sin_half = math.cos(0.5 * h * p[5]), math.sin(0.5 * h * p[5])
+        dpsi = 0.5 * h * p[7]
+        period = math.pi if mode == 2 else 2.0 * math.pi
         total = n_skip[case] + (n_out - 1) * n_sub[case]
         sample = 0
         while True:
@@ -295,8 +311,10 @@ def _integrate_kernel(cases, params, modes, n_balls, state0, dt, n_sub, n_skip, 
                 sample += 1
             if step >= total:
                 break
-            mid = _frame((step + 0.5) * h, p, mode)
-            end = _frame((step + 1) * h, p, mode)
+            if step % n_sub[case] == 0:
+                start = _frame(step * h, p, mode)
+            mid = _advance(start, cos_half, sin_half, dpsi, period)
+            end = _advance(mid, cos_half, sin_half, dpsi, period)
             # Classical RK4; the stage-1 slope is the acceleration already known.
             k1x, k1vx, k1y, k1vy = vx, ax, vy, ay
             k2x, k2vx, k2y, k2vy = _slope(x, vx, y, vy, k1x, k1vx, k1y, k1vy, 0.5 * h, mid, ctx)
@@ -308,6 +326,7 @@ def _integrate_kernel(cases, params, modes, n_balls, state0, dt, n_sub, n_skip, 
             vy += h / 6.0 * (k1vy + 2.0 * k2vy + 2.0 * k3vy + k4vy)
             step += 1
             _, ax, _, ay = _slope(x, vx, y, vy, 0.0, 0.0, 0.0, 0.0, 0.0, end, ctx)
+            start = end
 
 
 def integrate_batch(
