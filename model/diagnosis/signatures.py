@@ -48,6 +48,21 @@ What depends on the defect size, and can be measured:
 The absolute vibration level also grows with size, but it cannot be compared with a
 measurement without the transfer path, so it is not part of the signature.
 
+What the simulator actually predicts (6205, 30 Hz, 77-766 N, zero clearance)
+-----------------------------------------------------------------------------
+* Outer race: no +/- f_r sidebands (below -35 dB) up to 0.8 mm. Harmonics 1-6 flat
+  within 1 dB for L <= 0.3 mm, down 3 dB at k = 6 for 0.56-0.8 mm; beyond ~1 mm the
+  entry and exit events interfere (notches, e.g. -15 dB at k = 5 for 1.6 mm at light
+  load), and a rigid rotor bouncing over an unloaded ball adds irregular modulation.
+* Inner race (and ball at FTF): sidebands about 1 dB below the carriers at every
+  size and load: with zero clearance the load zone spans half a turn and its on/off
+  duty, not the defect, sets the modulation. Harmonic 6 falls from -0.3 dB (0.1 mm)
+  to about -8 dB (0.8 mm).
+* Consequence: below ~1 mm the size shows only in harmonics k >= 4, by a few dB, in
+  the same direction as the unknown structural decay. The signature separates the
+  hypotheses well (frequencies, modulation); it sizes only spalls of ~1.5 mm and
+  more, and only with many harmonics (see :mod:`model.diagnosis.sizing`).
+
 Fixed choices (decided from the physics before any evaluation)
 --------------------------------------------------------------
 * Defect lengths 0.1-3 mm, about sqrt(2) apart (:data:`DEFAULT_SIZES_MM`).
