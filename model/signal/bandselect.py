@@ -20,16 +20,18 @@ import numpy as np
 from model.errors import ParameterError
 from model.signal._filterbank import RecordSpectrum, band_envelope, record_spectrum
 from model.signal._validate import positive, signal_1d
-from model.signal.envelope import averaged_ses
+from model.signal.envelope import ses_of_power
 from model.signal.evidence import (
     _FLOOR_BINS,
     DEFAULT_SLIP_TOLERANCE,
     FAMILIES,
+    CombFit,
     FamilyEvidence,
+    _comb,
+    comb_evidence,
     normalise_ses,
-    search_family,
 )
-from model.signal.kurtogram import DEFAULT_MAX_LEVEL, Kurtogram, envelope_kurtosis, tree_bands
+from model.signal.kurtogram import DEFAULT_MAX_LEVEL, Kurtogram, kurtosis_of_power, tree_bands
 
 # Averaging segment, in shaft revolutions: at least 8 (resolution f_r / 8 keeps
 # the +/- f_r sidebands 8 bins from their carrier), at most 64 (f_r / 64: a
@@ -162,30 +164,33 @@ def scan_spectrum(
     bands = list(tree_bands(fs, min_bandwidth_hz=need, max_level=max_level))
     kurt = np.empty(len(bands))
     logp = np.zeros((len(bands), len(families)))
-    best: dict[str, FamilyEvidence] = {}
+    best: dict[str, CombFit] = {}
     for i, (_lv, lo, hi) in enumerate(bands):
         env = band_envelope(spec, (lo, hi), max_cyclic_hz=need)
-        kurt[i] = envelope_kurtosis(env)
-        nses = normalise_ses(averaged_ses(env, segment_s=seg_s), max_frequency_hz=reach)
+        sq = env.envelope.real**2 + env.envelope.imag**2
+        kurt[i] = kurtosis_of_power(sq)
+        ses = ses_of_power(sq, fs_hz=env.fs_hz, band_hz=env.band_hz, segment_s=seg_s)
+        nses = normalise_ses(ses, max_frequency_hz=reach)
         for j, fam in enumerate(families):
-            ev = search_family(
+            fit = _comb(
                 nses,
-                family=fam.family,
-                fault_hz=fam.fault_hz,
-                shaft_speed_hz=fr,
-                modulation_hz=fam.modulation_hz,
-                n_harmonics=fam.n_harmonics,
-                n_sidebands=fam.n_sidebands,
-                slip_tolerance=slip_tolerance,
-                n_searches=len(bands),
+                fam.family,
+                fam.fault_hz,
+                fr,
+                fam.modulation_hz,
+                fam.n_harmonics,
+                fam.n_sidebands,
+                slip_tolerance,
+                len(bands),
             )
-            logp[i, j] = ev.log10_p
+            logp[i, j] = fit.log10_p
             cur = best.get(fam.family)
-            if cur is None or (ev.log10_p, -ev.statistic) < (cur.log10_p, -cur.statistic):
-                best[fam.family] = ev
+            if cur is None or (fit.log10_p, -fit.statistic) < (cur.log10_p, -cur.statistic):
+                best[fam.family] = fit
+    evidence = {name: comb_evidence(fit) for name, fit in best.items()}
     arr = np.array(bands)
     kg = Kurtogram(
         level=arr[:, 0], band_lo_hz=arr[:, 1], band_hi_hz=arr[:, 2], kurtosis=kurt, fs_hz=fs
     )
     names = tuple(f.family for f in families)
-    return BandScan(kurtogram=kg, log10_p=logp, families=names, evidence=best, segment_s=seg_s)
+    return BandScan(kurtogram=kg, log10_p=logp, families=names, evidence=evidence, segment_s=seg_s)

@@ -135,25 +135,33 @@ _HANN_OVERLAP_CORR = 0.167
 def averaged_ses(env: BandEnvelope, *, segment_s: float) -> AveragedSES:
     """Welch average of the squared envelope of ``env`` over segments of ``segment_s``.
 
-    Hann window, 50 % overlap, mean removed per segment; ``power`` in
+    Hann window, 50 % overlap, the record's mean removed; ``power`` in
     (signal unit)^4, one-sided "spectrum" scaling (a line of amplitude ``a``
     in the squared envelope gives ``a^2 / 2``).
     """
-    sq = np.abs(env.envelope) ** 2
+    return ses_of_power(
+        np.abs(env.envelope) ** 2, fs_hz=env.fs_hz, band_hz=env.band_hz, segment_s=segment_s
+    )
+
+
+def ses_of_power(
+    sq: np.ndarray, *, fs_hz: float, band_hz: tuple[float, float], segment_s: float
+) -> AveragedSES:
+    """``averaged_ses`` of a squared envelope already computed (arguments checked)."""
     n = sq.size
-    nper = int(min(max(round(segment_s * env.fs_hz), 16), n))
+    nper = int(min(max(round(segment_s * fs_hz), 16), n))
     hop = max(nper // 2, 1)
-    n_seg = 1 + (n - nper) // hop
-    starts = np.arange(n_seg) * hop
-    segs = sq[starts[:, None] + np.arange(nper)[None, :]]
-    segs = segs - segs.mean(axis=1, keepdims=True)
+    # The record mean, not each segment's: the Hann window keeps what is left
+    # of a segment's own mean in bins 0-1, which the evidence never uses.
+    segs = np.lib.stride_tricks.sliding_window_view(sq - sq.mean(), nper)[::hop]
+    n_seg = segs.shape[0]
     w = _hann(nper)
     nfft = sfft.next_fast_len(nper, real=True)
     spec = sfft.rfft(segs * w, n=nfft, axis=-1)
-    power = (np.abs(spec) ** 2).mean(axis=0) * (2.0 / w.sum() ** 2)
-    freq = np.arange(power.size) * (env.fs_hz / nfft)
+    power = (spec.real**2 + spec.imag**2).mean(axis=0) * (2.0 / w.sum() ** 2)
+    freq = np.arange(power.size) * (fs_hz / nfft)
     dof = 2.0 * n_seg / (1.0 + 2.0 * _HANN_OVERLAP_CORR**2) if n_seg > 1 else 2.0
-    return AveragedSES(frequency_hz=freq, power=power, dof=dof, band_hz=env.band_hz)
+    return AveragedSES(frequency_hz=freq, power=power, dof=dof, band_hz=band_hz)
 
 
 @functools.lru_cache(maxsize=64)

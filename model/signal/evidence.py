@@ -265,16 +265,63 @@ def search_family(
         raise ParameterError(f"slip_tolerance must be in (0, 0.2], got {slip_tolerance!r}")
     if not isinstance(n_searches, (int, np.integer)) or n_searches < 1:
         raise ParameterError(f"n_searches must be an integer >= 1, got {n_searches!r}")
+    comb = _comb(
+        nses,
+        family,
+        f0,
+        fr,
+        float(modulation_hz),
+        int(n_harmonics),
+        int(n_sidebands),
+        float(slip_tolerance),
+        int(n_searches),
+    )
+    return comb_evidence(comb)
+
+
+@dataclass(frozen=True)
+class CombFit:
+    """The best comb position of one family in one spectrum (before line details)."""
+
+    nses: NormalisedSES
+    family: str
+    fault_hz: float
+    modulation_hz: float
+    f_star: float
+    ks: np.ndarray
+    orders: np.ndarray
+    coincident: np.ndarray
+    statistic: float
+    n_hits: int
+    n_terms: int
+    log10_p: float
+
+
+def _comb(
+    nses: NormalisedSES,
+    family: str,
+    f0: float,
+    fr: float,
+    modulation_hz: float,
+    n_harmonics: int,
+    n_sidebands: int,
+    slip_tolerance: float,
+    n_searches: int,
+) -> CombFit:
+    """Best comb position: vectorised over the slip grid and the terms."""
     m_sb = n_sidebands if modulation_hz > 0 else 0
     df = nses.resolution_hz
     f_top = nses.frequency_hz[-1] - (_FLOOR_BINS // 2) * df
     k_max = int(
         min(n_harmonics, np.floor((f_top - m_sb * modulation_hz) / (f0 * (1 + slip_tolerance))))
     )
-    if k_max < 1:
-        return _empty(family, f0, modulation_hz, nses)
-    ks = np.arange(1, k_max + 1)
     orders = np.array([0] + [m for m in range(-m_sb, m_sb + 1) if m != 0])
+    if k_max < 1:
+        empty = np.zeros(0, dtype=bool)
+        return CombFit(
+            nses, family, f0, modulation_hz, f0, np.arange(1, 1), orders, empty, 0.0, 0, 0, 0.0
+        )
+    ks = np.arange(1, k_max + 1)
     # Terms: every (harmonic, order) pair; shape (T,)
     term_k = np.repeat(ks, orders.size)
     term_m = np.tile(orders, k_max)
@@ -294,23 +341,51 @@ def search_family(
     n_grid = max(round(2 * slip_tolerance * f0 * k_max / df), 1)
     log_sf = gamma_logsf(float(stat[best]), n_terms * nses.dof / 2.0, 2.0 / nses.dof)
     log10_p = min(0.0, (log_sf + np.log(n_grid * n_searches)) / np.log(10.0))
-    f_star = float(grid[best])
-    lines = _lines(nses, f_star, f0, ks, m_sb, modulation_hz, coincident[best], orders)
+    return CombFit(
+        nses,
+        family,
+        f0,
+        modulation_hz,
+        float(grid[best]),
+        ks,
+        orders,
+        coincident[best],
+        float(stat[best]),
+        n_hits,
+        n_terms,
+        float(log10_p),
+    )
+
+
+def comb_evidence(comb: CombFit) -> FamilyEvidence:
+    """The ``FamilyEvidence`` of a fitted comb (line details, robustness)."""
+    nses = comb.nses
+    if comb.n_terms == 0:
+        return _empty(comb.family, comb.fault_hz, comb.modulation_hz, nses)
+    lines = _lines(
+        nses,
+        comb.f_star,
+        comb.fault_hz,
+        comb.ks,
+        comb.modulation_hz,
+        comb.coincident,
+        comb.orders,
+    )
     ev = FamilyEvidence(
-        family=family,
-        fault_hz=f0,
-        found_fault_hz=f_star,
-        modulation_hz=float(modulation_hz),
+        family=comb.family,
+        fault_hz=comb.fault_hz,
+        found_fault_hz=comb.f_star,
+        modulation_hz=comb.modulation_hz,
         band_hz=nses.band_hz,
         harmonics=lines,
-        statistic=float(stat[best]),
-        n_hits=n_hits,
-        n_terms=n_terms,
+        statistic=comb.statistic,
+        n_hits=comb.n_hits,
+        n_terms=comb.n_terms,
         dof=nses.dof,
-        log10_p=log10_p,
+        log10_p=comb.log10_p,
         significant=False,
     )
-    robust = log10_p <= np.log10(FALSE_ALARM_PROBABILITY) and robust_log10_p(ev) <= np.log10(
+    robust = comb.log10_p <= np.log10(FALSE_ALARM_PROBABILITY) and robust_log10_p(ev) <= np.log10(
         ROBUST_P
     )
     return replace(ev, significant=bool(robust))
@@ -360,7 +435,6 @@ def _lines(
     f_star: float,
     f0: float,
     ks: np.ndarray,
-    m_sb: int,
     mod_hz: float,
     coincident_row: np.ndarray,
     orders: np.ndarray,
@@ -387,7 +461,6 @@ def _lines(
                 sidebands=sbs,
             )
         )
-    del m_sb
     return tuple(lines)
 
 

@@ -88,7 +88,11 @@ def tree_bands(
 
 def envelope_kurtosis(env: BandEnvelope) -> float:
     """Segment-median kurtosis of a complex envelope: ``E|c|^4 / (E|c|^2)^2 - 2``."""
-    p = np.abs(env.envelope) ** 2
+    return kurtosis_of_power(np.abs(env.envelope) ** 2)
+
+
+def kurtosis_of_power(p: np.ndarray) -> float:
+    """``envelope_kurtosis`` from the squared envelope ``|c|^2``."""
     n_seg = N_SEGMENTS if p.size >= 32 * N_SEGMENTS else 1
     segs = p[: p.size - p.size % n_seg].reshape(n_seg, -1)
     m2 = segs.mean(axis=1)
