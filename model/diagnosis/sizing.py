@@ -18,6 +18,22 @@ What the size rests on
   dominated by the (unknown, profiled) structural decay, so the harmonics carry
   little size information; the interval then stays close to the prior's.
 
+What it achieves (figures fixed after the method, not used to set it)
+-------------------------------------------------------------------
+* Simulated 6205 defects of 0.14-2.2 mm at 100 and 500 N, through a housing mode the
+  signatures do not know, 0 dB SNR, load unknown to the matcher
+  (``benchmarks/bench_signatures.py --sizing``): with 3 harmonics the estimates stay
+  within 0.49-0.77 mm for every size (the posterior is the prior, slightly tilted),
+  coverage_80 0.89-1.00, MAE ~0.5 mm; with 6 harmonics a 2.2 mm outer-race spall is
+  recognised (1.9-2.1 mm) while sizes up to 1.6 mm remain unresolved.
+* CWRU (EDM 0.18-0.71 mm, 3 harmonics in the evidence): 80 correctly classified race
+  faults, MAE 0.23 mm, Spearman 0.03, coverage_80 1.00: the size is not resolved,
+  and the interval says so (``informative`` False, the note).
+* What would resolve CWRU-sized defects is the entry-to-exit time itself (0.1-0.4 ms
+  here, 1-5 samples at 12 kHz), e.g. from the cepstrum of the impact train or the
+  synchronous average of its envelope, or a trend of one machine's own levels; the
+  line pattern alone does not carry it.
+
 Quantiles come from the posterior CDF taken linear in ln(size) between grid points
 (midpoint rule), so they interpolate smoothly between grid points. An 80 % interval
 from a posterior close to the prior leaves out the outer 10 % of the range at each
