@@ -8,6 +8,22 @@ bearing. Each run is reduced to a *scale-free* pattern that a housing accelerome
 on a real machine can check, a :class:`Signature`; the set for one operating point
 is a :class:`SignatureLibrary`.
 
+API (what the decision calls)
+-----------------------------
+```
+library = build_signature_library(geometry, *, shaft_speed_hz, load_n=None,
+                                  sizes_mm=None, store=None)   # SignatureLibrary
+result = match.score_signatures(evidence_by_family, library)   # MatchResult
+result.scores            # {"outer"|"inner"|"ball": score in 0-1}
+result.best_sizes_mm     # {hypothesis: mm or None}
+result.matches[h]        # HypothesisMatch: fit, presence, posterior over sizes_mm
+size = sizing.estimate_size(result, hypothesis=verdict)        # SizeEstimate
+size.size_mm, size.interval_mm, size.informative, size.note
+```
+``store`` is any object with ``get(key) -> bytes | dict | None`` and
+``put(key, value: dict)``; ``SignatureLibrary.to_dict`` / ``from_dict`` are the
+persisted form (JSON-safe, ~50 kB for the default grid and unknown load).
+
 What a signature is, and why
 ----------------------------
 The simulator predicts the rigid-rotor acceleration. A real accelerometer sees the

@@ -138,3 +138,40 @@ def test_rejects_invalid_arguments(geometry, library) -> None:
         score_signatures({"cage": _synthetic_inner(geometry, -1.0)}, library)
     with pytest.raises(ParameterError, match="FamilyEvidence"):
         score_signatures({"inner": 3.0}, library)
+
+
+def _synthetic_outer(geometry) -> FamilyEvidence:  # type: ignore[no-untyped-def]
+    """Outer-race evidence: three flat harmonics at BPFO, 20 dB SNR."""
+    ff = fault_frequencies(geometry, shaft_speed_hz=SHAFT_HZ)
+    lines = tuple(
+        HarmonicLine(k, k * ff.bpfo_hz, k * ff.bpfo_hz, 100.0, 20.0, False) for k in (1, 2, 3)
+    )
+    values = dict(
+        family="outer",
+        fault_hz=ff.bpfo_hz,
+        found_fault_hz=ff.bpfo_hz,
+        modulation_hz=0.0,
+        band_hz=(2000.0, 5000.0),
+        harmonics=lines,
+        statistic=300.0,
+        n_terms=3,
+        dof=30.0,
+        log10_p=-50.0,
+        significant=True,
+        n_hits=3,
+    )
+    names = {f.name for f in dataclasses.fields(FamilyEvidence)}
+    return FamilyEvidence(**{k: v for k, v in values.items() if k in names})
+
+
+def test_lines_another_hypothesis_leaves_unexplained_count_against_it(geometry, library) -> None:
+    outer_only = score_signatures({"outer": _synthetic_outer(geometry)}, library)
+    both = score_signatures(
+        {"outer": _synthetic_outer(geometry), "inner": _synthetic_inner(geometry, -1.0)},
+        library,
+    )
+    # BPFI and its sidebands are not on the BPFO comb: the outer fit must drop.
+    assert outer_only.matches["outer"].fit > 0.9
+    assert both.matches["outer"].fit < 0.5 * outer_only.matches["outer"].fit
+    # The size posterior does not depend on those lines.
+    assert both.matches["outer"].posterior == pytest.approx(outer_only.matches["outer"].posterior)
