@@ -248,24 +248,31 @@ def _advance(frame, cos_half, sin_half, dpsi, period):
 def _acceleration(x, vx, y, vy, c0, s0, psi0, p, mode, offsets, cos_off, sin_off):
     mass, damping, load, k, clearance = p[0], p[1], p[2], p[3], p[4]
     width, depth = p[9], p[10]
+    z = offsets.shape[0]
+    # A defect shorter than the ball spacing holds at most one ball: for a race defect
+    # the one whose phase is psi0 reduced modulo the spacing, for a ball defect ball 0.
+    # Finding it first leaves the ball loop free of branches, so it vectorizes.
+    hit = -1
+    dip = 0.0
+    if mode == 1:
+        spacing = 2.0 * math.pi / z
+        m = int(psi0 / spacing)
+        psi = psi0 - m * spacing
+        if psi < width:
+            hit = (z - m) % z
+            dip = depth * math.sin(math.pi * psi / width)
+    elif mode == 2 and psi0 < width:
+        hit = 0
+        dip = depth * math.sin(math.pi * psi0 / width)
     fx = 0.0
     fy = 0.0
-    for j in range(offsets.shape[0]):
+    for j in range(z):
         cj = c0 * cos_off[j] - s0 * sin_off[j]
         sj = s0 * cos_off[j] + c0 * sin_off[j]
-        delta = x * cj + y * sj - clearance
-        if mode == 1:
-            psi = psi0 + offsets[j]
-            if psi >= 2.0 * math.pi:
-                psi -= 2.0 * math.pi
-            if psi < width:
-                delta -= depth * math.sin(math.pi * psi / width)
-        elif mode == 2 and j == 0 and psi0 < width:
-            delta -= depth * math.sin(math.pi * psi0 / width)
-        if delta > 0.0:
-            q = k * delta * math.sqrt(delta)
-            fx += q * cj
-            fy += q * sj
+        delta = max(x * cj + y * sj - clearance - (dip if j == hit else 0.0), 0.0)
+        q = k * delta * math.sqrt(delta)
+        fx += q * cj
+        fy += q * sj
     return (load - damping * vx - fx) / mass, (-damping * vy - fy) / mass
 
 

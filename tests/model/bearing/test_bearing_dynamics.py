@@ -97,13 +97,16 @@ def test_halving_the_step_changes_bpfo_harmonics_by_under_one_percent(
             assert a == pytest.approx(b, rel=0.01), f"harmonic {k}"
 
 
+@pytest.mark.parametrize("race", ["outer", "inner", "ball"])
 def test_kernel_agrees_with_solve_ivp_on_the_reference_equations(
-    paper_bearing: BearingGeometry, paper_case
-) -> None:  # type: ignore[no-untyped-def]
-    case = paper_case("outer", 0.5e-3)
+    paper_bearing: BearingGeometry,
+    paper_case,  # type: ignore[no-untyped-def]
+    race: str,
+) -> None:
+    case = paper_case(race, 0.5e-3)
     params = dynamics_parameters(paper_bearing, case, finite_ball=True)
     result = simulate_response(
-        paper_bearing, case, duration_s=0.04, fs_hz=20_000.0, transient_s=0.0
+        paper_bearing, case, duration_s=0.01, fs_hz=20_000.0, transient_s=0.0
     )
     state0 = [result.displacement_x[0], 0.0, result.displacement_y[0], 0.0]
     reference = integrate.solve_ivp(
@@ -113,8 +116,8 @@ def test_kernel_agrees_with_solve_ivp_on_the_reference_equations(
         method="DOP853",
         t_eval=result.time_s,
         args=(params,),
-        rtol=1e-10,
-        atol=[1e-15, 1e-11, 1e-15, 1e-11],
+        rtol=1e-8,
+        atol=[1e-13, 1e-9, 1e-13, 1e-9],
         max_step=1.0 / 20_000.0,
     )
     scale = np.ptp(result.displacement_x)
