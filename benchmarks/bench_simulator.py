@@ -9,8 +9,8 @@ line per target of issue 3 and always exits 0:
 * >= 300x faster per simulation when 32 defect sizes run in one batched call.
 
 The reference integrates the same equations (``model.bearing.equations_of_motion``)
-over a short record (it needs ~20 s per simulated second) and is compared per simulated
-second. Also reported: the time of the first call (the numba compile, ~15 s on an idle
+over a short record (it needs ~15 s of CPU per simulated second) and is compared per simulated
+second. Also reported: the time of the first call (the numba compile, ~9 s of CPU on a
 2-core machine, when the on-disk cache is cold; ``--compile`` measures it in a fresh
 process with an empty cache) and the signature-library workload, 16 sizes x 2 races x 1 s.
 """
