@@ -191,7 +191,8 @@ def group_metrics(results: Iterable[RecordResult], key: str) -> list[dict[str, A
     for r in results:
         groups.setdefault(group_value(r, key), []).append(r)
     rows = []
-    for value in sorted(groups, key=_sort_key):
+    order = _label_order(groups) if key == "label" else sorted(groups, key=_sort_key)
+    for value in order:
         members = groups[value]
         rows.append(
             {
