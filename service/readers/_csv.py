@@ -11,7 +11,9 @@ is evenly increasing are read as time and signal.
 from __future__ import annotations
 
 import io
+import itertools
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,6 +34,8 @@ _COMMENT_FIELD = re.compile(
 )
 _TIME_NAMES = {"time": 1.0, "t": 1.0, "time_s": 1.0, "times": 1.0, "seconds": 1.0, "s": 1.0}
 _TIME_NAMES_MS = {"time_ms": 1e-3, "t_ms": 1e-3, "ms": 1e-3}
+_COMMENT_LINE = re.compile(r"^[ \t]*#.*$", re.MULTILINE)
+_DATA_LINE = re.compile(r"^[ \t]*[^#\s]", re.MULTILINE)
 _UNIT = re.compile(r"^(?P<name>.*?)\s*[\[(](?P<unit>[^\])]*)[\])]\s*$")
 # Steps of a time column may differ from their mean by this share (printed times are rounded).
 _TIME_STEP_TOLERANCE = 0.1
@@ -39,12 +43,39 @@ _TIME_STEP_TOLERANCE = 0.1
 
 @dataclass(frozen=True)
 class _Table:
-    lines: list[str]  # data lines, header removed
-    line_numbers: list[int]  # 1-based line numbers in the file
+    body: str  # the data lines (comment and blank lines may remain), header removed
+    first_line: int  # 1-based line number in the file of the first line of ``body``
     header: list[str] | None
     delimiter: str | None  # None: white space
     n_columns: int
     comments: dict[str, float]
+
+    def rows(self) -> Iterator[tuple[int, str]]:
+        """(line number, stripped line) of each data line: for error messages only."""
+        return _rows(self.body, self.first_line)
+
+    @property
+    def max_rows(self) -> int:
+        """An upper bound of the number of data lines, at C speed."""
+        return self.body.count("\n") + 1
+
+    def count_rows(self) -> int:
+        return len(_DATA_LINE.findall(self.body))
+
+    def line_of_row(self, row: int) -> int:
+        return next(itertools.islice(self.rows(), row, None))[0]
+
+
+def _rows(text: str, first_line: int) -> Iterator[tuple[int, str]]:
+    """Lazily: a large file is never split into a list of lines."""
+    position, number = 0, first_line
+    while position <= len(text):
+        end = text.find("\n", position)
+        end = len(text) if end < 0 else end
+        stripped = text[position:end].strip()
+        if stripped and not stripped.startswith("#"):
+            yield number, stripped
+        position, number = end + 1, number + 1
 
 
 def _text(data: bytes | memoryview) -> str:
@@ -90,51 +121,66 @@ def _comment_value(key: str, value: str, number: int) -> float:
         ) from None
 
 
-def _table(text: str) -> _Table:
-    lines: list[str] = []
-    numbers: list[int] = []
+def _comments(text: str) -> dict[str, float]:
     comments: dict[str, float] = {}
-    for number, line in enumerate(text.splitlines(), start=1):
-        stripped = line.strip()
-        if not stripped:
-            continue
-        if stripped.startswith("#"):
-            match = _COMMENT_FIELD.match(stripped)
-            if match:
-                key = "rpm" if match[1].lower() == "rpm" else "fs_hz"
-                comments[key] = _comment_value(match[1], match[2], number)
-            continue
-        lines.append(stripped)
-        numbers.append(number)
-    if not lines:
+    if "#" not in text:
+        return comments
+    for line in _COMMENT_LINE.finditer(text):
+        match = _COMMENT_FIELD.match(line[0].strip())
+        if match:
+            key = "rpm" if match[1].lower() == "rpm" else "fs_hz"
+            number = text.count("\n", 0, line.start()) + 1
+            comments[key] = _comment_value(match[1], match[2], number)
+    return comments
+
+
+def _table(text: str) -> _Table:
+    text = text.replace("\r\n", "\n").replace("\r", "\n")
+    comments = _comments(text)
+    rows = _rows(text, 1)
+    first = next(rows, None)
+    if first is None:
         raise ReaderError("csv: no data lines (the file is empty)", source_format=_FMT)
-    delimiter = _delimiter(lines[0])
-    first = _split(lines[0], delimiter)
-    if all(_is_number(f.replace(",", ".") if delimiter != "," else f) for f in first):
-        return _Table(lines, numbers, None, delimiter, len(first), comments)
-    if len(lines) == 1:
+    delimiter = _delimiter(first[1])
+    fields = _split(first[1], delimiter)
+    if all(_is_number(f.replace(",", ".") if delimiter != "," else f) for f in fields):
+        return _Table(text, 1, None, delimiter, len(fields), comments)
+    second = next(rows, None)
+    if second is None:
         raise ReaderError(
-            f"csv: a header ({', '.join(first)}) but no data lines", source_format=_FMT
+            f"csv: a header ({', '.join(fields)}) but no data lines", source_format=_FMT
         )
     # The first data line tells the delimiter: a header may hold spaces, commas, units.
-    delimiter = _delimiter(lines[1])
-    header = _split(lines[0], delimiter)
-    n_columns = len(_split(lines[1], delimiter))
+    delimiter = _delimiter(second[1])
+    header = _split(first[1], delimiter)
+    n_columns = len(_split(second[1], delimiter))
     if n_columns == 1:
-        header = [lines[0].strip().strip('"').strip("'")]
+        header = [first[1].strip('"').strip("'")]
     elif len(header) != n_columns:
         raise ReaderError(
-            f"csv: the header (line {numbers[0]}) has {len(header)} names but line "
-            f"{numbers[1]} has {n_columns} fields",
+            f"csv: the header (line {first[0]}) has {len(header)} names but line "
+            f"{second[0]} has {n_columns} fields",
             source_format=_FMT,
         )
-    return _Table(lines[1:], numbers[1:], header, delimiter, n_columns, comments)
+    body_start = _nth_line_end(text, first[0])
+    return _Table(text[body_start:], first[0] + 1, header, delimiter, n_columns, comments)
+
+
+def _nth_line_end(text: str, line: int) -> int:
+    """Offset just past the end of 1-based ``line``."""
+    position = 0
+    for _ in range(line):
+        found = text.find("\n", position)
+        if found < 0:
+            return len(text)
+        position = found + 1
+    return position
 
 
 def _locate_error(table: _Table, decimal_comma: bool) -> ReaderError:
     """The first line that does not parse, named by its line number in the file."""
-    for line, number in zip(table.lines, table.line_numbers, strict=True):
-        fields = _split(line, table.delimiter)
+    for number, line in table.rows():
+        fields = _split(line.split("#", 1)[0], table.delimiter)
         if len(fields) != table.n_columns:
             return ReaderError(
                 f"csv: line {number} has {len(fields)} fields, expected {table.n_columns}",
@@ -151,7 +197,7 @@ def _locate_error(table: _Table, decimal_comma: bool) -> ReaderError:
 
 
 def _parse(table: _Table) -> np.ndarray:
-    body = "\n".join(table.lines)
+    body = table.body
     decimal_comma = table.delimiter != "," and "," in body
     if decimal_comma:
         body = body.replace(",", ".")
@@ -162,7 +208,7 @@ def _parse(table: _Table) -> np.ndarray:
             dtype=np.float64,
             ndmin=2,
             quotechar='"',
-            comments=None,
+            comments="#",
         )
     except ValueError:
         raise _locate_error(table, decimal_comma) from None
@@ -200,7 +246,7 @@ def _fs_from_time(t: np.ndarray, scale: float, name: str, table: _Table) -> floa
     if not np.all(np.isfinite(t)):
         bad = int(np.flatnonzero(~np.isfinite(t))[0])
         raise ReaderError(
-            f"csv: time column {name!r}: line {table.line_numbers[bad]} is not finite",
+            f"csv: time column {name!r}: line {table.line_of_row(bad)} is not finite",
             source_format=_FMT,
         )
     steps = np.diff(t)
@@ -210,7 +256,7 @@ def _fs_from_time(t: np.ndarray, scale: float, name: str, table: _Table) -> floa
         i = int(off[0])
         raise ReaderError(
             f"csv: time column {name!r} is not evenly increasing: the step to line "
-            f"{table.line_numbers[i + 1]} is {steps[i]:.6g}, the mean step is {mean:.6g}",
+            f"{table.line_of_row(i + 1)} is {steps[i]:.6g}, the mean step is {mean:.6g}",
             source_format=_FMT,
         )
     return positive_number(1.0 / (mean * scale), _FMT, f"rate from time column {name!r}")
@@ -254,7 +300,8 @@ def decode_csv(
     source: Input, *, channel: str | int | None, max_samples: int | None, **_: Any
 ) -> DecodedRecord:
     table = _table(_text(source.read()))
-    check_count(len(table.lines), max_samples, _FMT, "file")
+    if max_samples is not None and table.max_rows > max_samples:
+        check_count(table.count_rows(), max_samples, _FMT, "file")
     values = _parse(table)
     names = table.header or [str(i) for i in range(table.n_columns)]
     time_index: int | None = None

@@ -21,6 +21,8 @@ _FLOAT64_MAX = float(np.finfo(np.float64).max)
 
 
 def _number_check(samples: list[Any]) -> None:
+    if set(map(type, samples)) <= {int, float}:  # the common case, at C speed
+        return
     for index, value in enumerate(samples):
         if type(value) is not float and type(value) is not int:
             kind = "a boolean" if isinstance(value, bool) else f"a {type(value).__name__}"
