@@ -1,0 +1,2 @@
+"""Diagnoses of records (run, re-run, list), trends per measurement point, and the SQL
+store of simulated signature libraries."""

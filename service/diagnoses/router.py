@@ -1,0 +1,142 @@
+"""Diagnosis routes: the latest of a record, re-runs, the listing, and point trends.
+
+Re-runs are CPU-bound: plain ``def`` routes, so they run in the worker threadpool.
+"""
+
+from __future__ import annotations
+
+import uuid
+from typing import Annotated
+
+from fastapi import APIRouter, Body, Query, status
+from pydantic import AwareDatetime
+
+from service.auth.deps import ReadPrincipal, WritePrincipal
+from service.deps import SessionDep, SettingsDep
+from service.diagnoses import service
+from service.diagnoses.repository import DiagnosisFilters
+from service.diagnoses.schemas import (
+    DiagnosisPage,
+    DiagnosisRead,
+    DiagnosisRequest,
+    TrendRead,
+    Verdict,
+)
+
+router = APIRouter(tags=["diagnoses"])
+
+Limit = Annotated[
+    int, Query(ge=1, description="Items per page (capped by the server's max_page_size).")
+]
+Cursor = Annotated[
+    str | None, Query(description="next_cursor of the previous page; omit for the first.")
+]
+Since = Annotated[
+    AwareDatetime | None,
+    Query(description="Only records measured at or after this time (with a time zone)."),
+]
+Until = Annotated[
+    AwareDatetime | None,
+    Query(description="Only records measured before this time (with a time zone)."),
+]
+
+
+@router.get(
+    "/records/{record_id}/diagnosis",
+    response_model=DiagnosisRead,
+    summary="Latest diagnosis of a record",
+)
+def get_latest_diagnosis(
+    record_id: uuid.UUID, principal: ReadPrincipal, session: SessionDep
+) -> DiagnosisRead:
+    """The most recent diagnosis of a record."""
+    row = service.latest_diagnosis(session, principal.org_id, record_id)
+    return service.read_diagnosis(row)
+
+
+@router.post(
+    "/records/{record_id}/diagnoses",
+    response_model=DiagnosisRead,
+    status_code=status.HTTP_201_CREATED,
+    summary="Diagnose a record again",
+)
+def rerun_diagnosis(
+    record_id: uuid.UUID,
+    principal: WritePrincipal,
+    session: SessionDep,
+    settings: SettingsDep,
+    options: Annotated[DiagnosisRequest | None, Body()] = None,
+) -> DiagnosisRead:
+    """Run the diagnosis again on a stored record, e.g. with another load_n or without matching."""
+    options = options or DiagnosisRequest()
+    return service.rerun_diagnosis(
+        session,
+        principal.org_id,
+        record_id,
+        settings=settings,
+        load_n=options.load_n,
+        model_matching=options.model_matching,
+    )
+
+
+@router.get("/diagnoses", response_model=DiagnosisPage, summary="List diagnoses")
+def list_diagnoses(
+    principal: ReadPrincipal,
+    session: SessionDep,
+    settings: SettingsDep,
+    verdict: Annotated[Verdict | None, Query(description="Only this verdict.")] = None,
+    asset_id: Annotated[uuid.UUID | None, Query(description="Only this asset.")] = None,
+    point_id: Annotated[uuid.UUID | None, Query(description="Only this point.")] = None,
+    record_id: Annotated[uuid.UUID | None, Query(description="Only this record.")] = None,
+    since: Since = None,
+    until: Until = None,
+    min_confidence: Annotated[
+        float | None, Query(ge=0, le=1, description="Only diagnoses at least this confident.")
+    ] = None,
+    latest_only: Annotated[
+        bool, Query(description="Only the latest diagnosis of each record (false: all runs).")
+    ] = True,
+    cursor: Cursor = None,
+    limit: Limit = 50,
+) -> DiagnosisPage:
+    """The organization's diagnoses, newest measurement first, with filters and cursor pages."""
+    filters = DiagnosisFilters(
+        verdict=verdict,
+        asset_id=asset_id,
+        point_id=point_id,
+        record_id=record_id,
+        since=since,
+        until=until,
+        min_confidence=min_confidence,
+        latest_only=latest_only,
+    )
+    return service.list_diagnoses(
+        session,
+        principal.org_id,
+        filters,
+        cursor=cursor,
+        limit=min(limit, settings.max_page_size),
+    )
+
+
+@router.get("/points/{point_id}/trend", response_model=TrendRead, summary="Trend of a point")
+def get_point_trend(
+    point_id: uuid.UUID,
+    principal: ReadPrincipal,
+    session: SessionDep,
+    settings: SettingsDep,
+    since: Since = None,
+    until: Until = None,
+    cursor: Cursor = None,
+    limit: Limit = 500,
+) -> TrendRead:
+    """Fault indicators, verdicts and size of a measurement point over time, oldest first."""
+    return service.point_trend(
+        session,
+        principal.org_id,
+        point_id,
+        since=since,
+        until=until,
+        cursor=cursor,
+        limit=min(limit, settings.max_page_size),
+    )

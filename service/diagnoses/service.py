@@ -1,0 +1,295 @@
+"""Diagnoses: run the engine on a stored record, keep the result, list and trend them.
+
+``run_diagnosis`` is what ``POST /v1/records`` calls after storing a record and what a
+re-run calls; it is CPU-bound and runs in the request's worker thread.
+"""
+
+from __future__ import annotations
+
+import uuid
+from dataclasses import dataclass
+from datetime import datetime
+from typing import Any
+
+import numpy as np
+from sqlalchemy.orm import Session
+
+from model.diagnosis import ALGORITHM_VERSION, diagnose
+from model.diagnosis import Diagnosis as ModelDiagnosis
+from model.diagnosis.signatures import build_signature_library
+from model.errors import ModelError, ParameterError
+from model.signal.speed import refine_speed
+from service.assets import repository as assets_repository
+from service.assets.service import get_point
+from service.bearings.service import geometry_for
+from service.config import Settings
+from service.diagnoses import repository
+from service.diagnoses.repository import DiagnosisFilters, SignatureLibraryStore
+from service.diagnoses.schemas import (
+    DiagnosisPage,
+    DiagnosisParameters,
+    DiagnosisRead,
+    EvidenceLineRead,
+    TrendPoint,
+    TrendRead,
+)
+from service.errors import NotFound, Unprocessable
+from service.orm.diagnoses import Diagnosis
+from service.orm.records import Record
+from service.records.repository import Position
+from service.records.service import decode_cursor, encode_cursor, get_record
+from service.storage import BlobStore
+
+
+@dataclass(frozen=True)
+class _Load:
+    load_n: float | None
+    source: str
+
+
+def run_diagnosis(
+    session: Session,
+    record: Record,
+    *,
+    settings: Settings,
+    load_n: float | None = None,
+    model_matching: bool = True,
+) -> Diagnosis:
+    """Diagnose ``record`` from its stored samples and add the result as a new row.
+
+    The load is ``load_n`` when given, else the record's, else its point's default, else
+    unknown (the signature library then spans several loads).
+    """
+    samples = read_samples(settings, record)
+    geometry = geometry_for(
+        session,
+        record.organization_id,
+        bearing_id=record.bearing_id,
+        bearing_name=record.bearing_name,
+    )
+    load = _load_of(session, record, load_n)
+    store = SignatureLibraryStore(session, algorithm_version=ALGORITHM_VERSION)
+    try:
+        if model_matching:
+            _warm_signature_library(samples, record, geometry, load.load_n, store)
+        result = diagnose(
+            samples,
+            fs_hz=record.fs_hz,
+            geometry=geometry,
+            rpm=record.rpm,
+            load_n=load.load_n,
+            model_matching=model_matching,
+        )
+    except ParameterError as exc:
+        raise Unprocessable(f"the record cannot be diagnosed: {exc}") from exc
+    except ModelError as exc:
+        raise Unprocessable(f"the diagnosis failed: {exc}") from exc
+    parameters = DiagnosisParameters(
+        load_n=load.load_n,
+        load_source=load.source,  # type: ignore[arg-type]
+        model_matching=model_matching,
+        bearing=geometry.name,
+        rpm=record.rpm,
+        fs_hz=record.fs_hz,
+        n_samples=int(samples.size),
+    )
+    return repository.add_diagnosis(session, _row(record, result, parameters))
+
+
+def read_samples(settings: Settings, record: Record) -> np.ndarray:
+    """The stored samples of ``record``, float64."""
+    samples = BlobStore(settings.blob_dir).read_samples(record.blob_key)
+    return np.asarray(samples, dtype=np.float64)
+
+
+def _load_of(session: Session, record: Record, load_n: float | None) -> _Load:
+    if load_n is not None:
+        return _Load(float(load_n), "request")
+    # a load of 0 (allowed on a record) says nothing the engine can use
+    if record.load_n:
+        return _Load(float(record.load_n), "record")
+    if record.point_id is not None:
+        point = assets_repository.get_point(session, record.organization_id, record.point_id)
+        if point is not None and point.load_n:
+            return _Load(float(point.load_n), "point")
+    return _Load(None, "unknown")
+
+
+def _warm_signature_library(
+    samples: np.ndarray,
+    record: Record,
+    geometry: Any,
+    load_n: float | None,
+    store: SignatureLibraryStore,
+) -> None:
+    # ``diagnose`` builds the library at the refined speed through the in-memory LRU;
+    # building it here first, at the same refined speed, with the SQL store behind it,
+    # makes that call a cache hit and keeps the library across restarts and replicas.
+    speed = refine_speed(samples, fs_hz=record.fs_hz, nominal_hz=record.rpm / 60.0)
+    build_signature_library(
+        geometry, shaft_speed_hz=speed.shaft_speed_hz, load_n=load_n, store=store
+    )
+
+
+def _row(record: Record, result: ModelDiagnosis, parameters: DiagnosisParameters) -> Diagnosis:
+    data = result.to_dict()
+    band = data["band_hz"]
+    interval = data["size_interval_mm"]
+    return Diagnosis(
+        record_id=record.id,
+        organization_id=record.organization_id,
+        point_id=record.point_id,
+        asset_id=record.asset_id,
+        measured_at=record.measured_at,
+        verdict=data["verdict"],
+        confidence=data["confidence"] if data["confidence"] is not None else 0.0,
+        size_mm=data["size_mm"],
+        size_interval_low_mm=interval[0] if interval else None,
+        size_interval_high_mm=interval[1] if interval else None,
+        shaft_speed_hz=data["shaft_speed_hz"],
+        band_low_hz=band[0],
+        band_high_hz=band[1],
+        fault_frequencies_hz=data["fault_frequencies_hz"],
+        evidence=data["evidence"],
+        signature_match=data["signature_match"],
+        details={
+            key: data[key]
+            for key in (
+                "shaft_speed_uncertainty_hz",
+                "speed_refined",
+                "significance",
+                "size_basis",
+                "notes",
+            )
+        },
+        algorithm_version=data["algorithm_version"],
+        parameters=parameters.model_dump(mode="json"),
+    )
+
+
+def _pair(low: float | None, high: float | None) -> tuple[float, float] | None:
+    return (low, high) if low is not None and high is not None else None
+
+
+def read_diagnosis(row: Diagnosis) -> DiagnosisRead:
+    """The API form of a stored diagnosis."""
+    details = row.details or {}
+    return DiagnosisRead(
+        id=row.id,
+        record_id=row.record_id,
+        point_id=row.point_id,
+        asset_id=row.asset_id,
+        measured_at=row.measured_at,
+        created_at=row.created_at,
+        verdict=row.verdict,  # type: ignore[arg-type]
+        confidence=row.confidence,
+        size_mm=row.size_mm,
+        size_interval_mm=_pair(row.size_interval_low_mm, row.size_interval_high_mm),
+        shaft_speed_hz=row.shaft_speed_hz,
+        shaft_speed_uncertainty_hz=details.get("shaft_speed_uncertainty_hz"),
+        speed_refined=bool(details.get("speed_refined", False)),
+        band_hz=_pair(row.band_low_hz, row.band_high_hz),
+        fault_frequencies_hz=row.fault_frequencies_hz,
+        evidence=[EvidenceLineRead(**line) for line in row.evidence],
+        signature_match=row.signature_match,
+        significance=details.get("significance", {}),
+        size_basis=details.get("size_basis", ""),
+        notes=details.get("notes", []),
+        algorithm_version=row.algorithm_version,
+        parameters=DiagnosisParameters(**row.parameters),
+    )
+
+
+def latest_diagnosis(session: Session, org_id: uuid.UUID, record_id: uuid.UUID) -> Diagnosis:
+    """The most recent diagnosis of a record; 404 when the record has none."""
+    get_record(session, org_id, record_id)
+    row = repository.latest_for_record(session, org_id, record_id)
+    if row is None:
+        raise NotFound(f"record {record_id} has no diagnosis yet")
+    return row
+
+
+def rerun_diagnosis(
+    session: Session,
+    org_id: uuid.UUID,
+    record_id: uuid.UUID,
+    *,
+    settings: Settings,
+    load_n: float | None,
+    model_matching: bool,
+) -> DiagnosisRead:
+    """Diagnose a stored record again (another load, without matching, a new algorithm)."""
+    record = get_record(session, org_id, record_id)
+    row = run_diagnosis(
+        session, record, settings=settings, load_n=load_n, model_matching=model_matching
+    )
+    return read_diagnosis(row)
+
+
+def list_diagnoses(
+    session: Session,
+    org_id: uuid.UUID,
+    filters: DiagnosisFilters,
+    *,
+    cursor: str | None,
+    limit: int,
+) -> DiagnosisPage:
+    """One page of the organization's diagnoses, newest measurement first."""
+    after = decode_cursor(cursor) if cursor else None
+    rows = repository.list_diagnoses(session, org_id, filters, after=after, limit=limit + 1)
+    page, more = rows[:limit], len(rows) > limit
+    return DiagnosisPage(
+        items=[read_diagnosis(row) for row in page],
+        next_cursor=_next_cursor(page) if more else None,
+    )
+
+
+def point_trend(
+    session: Session,
+    org_id: uuid.UUID,
+    point_id: uuid.UUID,
+    *,
+    since: datetime | None,
+    until: datetime | None,
+    cursor: str | None,
+    limit: int,
+) -> TrendRead:
+    """Indicators, verdict and size of the latest diagnosis of each record of a point."""
+    get_point(session, org_id, point_id)
+    filters = DiagnosisFilters(point_id=point_id, since=since, until=until)
+    after = decode_cursor(cursor) if cursor else None
+    rows = repository.list_diagnoses(
+        session, org_id, filters, after=after, limit=limit + 1, newest_first=False
+    )
+    page, more = rows[:limit], len(rows) > limit
+    return TrendRead(
+        point_id=point_id,
+        items=[_trend_point(row) for row in page],
+        next_cursor=_next_cursor(page) if more else None,
+    )
+
+
+def _next_cursor(page: list[Diagnosis]) -> str:
+    last = page[-1]
+    return encode_cursor(Position(last.measured_at, last.id))
+
+
+def _trend_point(row: Diagnosis) -> TrendPoint:
+    read = read_diagnosis(row)
+    peak: dict[str, float | None] = {family: None for family in read.significance}
+    for line in read.evidence:
+        best = peak.get(line.family)
+        if line.snr_db is not None and (best is None or line.snr_db > best):
+            peak[line.family] = line.snr_db
+    return TrendPoint(
+        measured_at=read.measured_at,
+        record_id=read.record_id,
+        diagnosis_id=read.id,
+        verdict=read.verdict,
+        confidence=read.confidence,
+        size_mm=read.size_mm,
+        size_interval_mm=read.size_interval_mm,
+        shaft_speed_hz=read.shaft_speed_hz,
+        significance=read.significance,
+        peak_snr_db=peak,
+    )

@@ -1,0 +1,1 @@
+"""``POST /v1/simulations``: the Hertzian simulator behind a bounded request."""

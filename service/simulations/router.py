@@ -1,0 +1,28 @@
+"""``POST /v1/simulations``: a plain ``def`` route, the integration runs in a worker thread."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, status
+
+from service.auth.deps import WritePrincipal
+from service.deps import SessionDep, SettingsDep
+from service.simulations import service
+from service.simulations.schemas import SimulationRead, SimulationRequest
+
+router = APIRouter(tags=["simulations"])
+
+
+@router.post(
+    "/simulations",
+    response_model=SimulationRead,
+    status_code=status.HTTP_201_CREATED,
+    summary="Run the bearing simulator",
+)
+def create_simulation(
+    request: SimulationRequest,
+    principal: WritePrincipal,
+    session: SessionDep,
+    settings: SettingsDep,
+) -> SimulationRead:
+    """Simulate a bearing for a bounded duration; summarise it, optionally store it as a record."""
+    return service.run_simulation(session, principal.org_id, request, settings=settings)

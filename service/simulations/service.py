@@ -1,0 +1,132 @@
+"""Run the simulator for a request, within the server's bounds on its cost."""
+
+from __future__ import annotations
+
+import io
+import math
+import uuid
+from typing import Any
+
+import numpy as np
+from sqlalchemy.orm import Session
+
+from model.bearing import (
+    Defect,
+    SimulationCase,
+    SimulationResult,
+    simulate_response,
+    summarize_simulation,
+)
+from model.bearing.simulate import PATIL_STEP_DEG
+from model.errors import ModelError, ParameterError
+from service.bearings.service import resolve_bearing
+from service.config import Settings
+from service.diagnoses.schemas import DiagnosisRead
+from service.errors import Unprocessable
+from service.records.schemas import RecordMetadata
+from service.records.service import ingest_record
+from service.records.upload import Upload
+from service.simulations.schemas import SimulationRead, SimulationRequest
+
+# The simulator's default start-up transient is at most this long (see simulate_batch).
+_MAX_TRANSIENT_S = 1.0
+
+
+def run_simulation(
+    session: Session, org_id: uuid.UUID, request: SimulationRequest, *, settings: Settings
+) -> SimulationRead:
+    """Simulate the case of ``request``; with ``store``, keep it as a record and diagnose it."""
+    _check_bounds(request, settings)
+    geometry = resolve_bearing(session, org_id, request.bearing).geometry
+    defect = None
+    if request.defect != "none" and request.size_mm is not None:
+        defect = Defect(
+            race=request.defect,
+            length_m=request.size_mm * 1e-3,
+            depth_m=request.depth_mm * 1e-3,
+            position_rad=math.radians(request.position_deg),
+        )
+    try:
+        case = SimulationCase(
+            shaft_speed_hz=request.rpm / 60.0, load_n=request.load_n, defect=defect
+        )
+        result = simulate_response(
+            geometry, case, duration_s=request.duration_s, fs_hz=request.fs_hz
+        )
+        summary = summarize_simulation(result, geometry)
+    except ParameterError as exc:
+        raise Unprocessable(f"invalid simulation: {exc}") from exc
+    except ModelError as exc:
+        raise Unprocessable(f"the simulation failed: {exc}") from exc
+    if not request.store:
+        return SimulationRead(summary=summary, record_id=None, measured_at=None, diagnosis=None)
+    return _store(session, org_id, request, result, summary, settings=settings)
+
+
+def rk4_steps(request: SimulationRequest) -> int:
+    """Upper bound of the RK4 steps the simulator takes for ``request`` (its cost)."""
+    shaft_hz = request.rpm / 60.0
+    step_s = math.radians(PATIL_STEP_DEG) / (2.0 * math.pi * shaft_hz)
+    per_sample = max(1, math.ceil((1.0 / request.fs_hz) / step_s))
+    n_samples = (request.duration_s + _MAX_TRANSIENT_S) * request.fs_hz
+    return int(n_samples * per_sample)
+
+
+def _check_bounds(request: SimulationRequest, settings: Settings) -> None:
+    if request.duration_s > settings.max_simulation_s:
+        raise Unprocessable(
+            f"duration_s must be at most {settings.max_simulation_s} s, got {request.duration_s}"
+        )
+    if request.fs_hz > settings.max_simulation_fs_hz:
+        raise Unprocessable(
+            f"fs_hz must be at most {settings.max_simulation_fs_hz} Hz, got {request.fs_hz}"
+        )
+    steps = rk4_steps(request)
+    if steps > settings.max_simulation_steps:
+        raise Unprocessable(
+            f"this simulation needs about {steps} integration steps, more than the limit "
+            f"{settings.max_simulation_steps}: shorten duration_s or lower rpm or fs_hz"
+        )
+
+
+def _store(
+    session: Session,
+    org_id: uuid.UUID,
+    request: SimulationRequest,
+    result: SimulationResult,
+    summary: dict[str, Any],
+    *,
+    settings: Settings,
+) -> SimulationRead:
+    # the ordinary ingest path: the same checks, durable storage and diagnosis as a POST
+    buffer = io.BytesIO()
+    np.save(buffer, np.asarray(result.acceleration_x, dtype=np.float64), allow_pickle=False)
+    n_bytes = buffer.tell()
+    buffer.seek(0)
+    upload = Upload(
+        file=buffer, content_type="application/x-npy", filename="simulation.npy", n_bytes=n_bytes
+    )
+    metadata = RecordMetadata(
+        point_id=request.point_id,
+        bearing=None if request.point_id is not None else request.bearing,
+        fs_hz=result.fs_hz,
+        rpm=request.rpm,
+        load_n=request.load_n,
+        measured_at=request.measured_at,
+        units="m/s^2",
+    )
+    ingested = ingest_record(
+        session,
+        org_id=org_id,
+        upload=upload,
+        query=metadata,
+        idempotency_key=None,
+        settings=settings,
+    )
+    stored = ingested.record
+    diagnosis = (
+        DiagnosisRead.model_validate(stored.diagnosis) if stored.diagnosis is not None else None
+    )
+    return SimulationRead(
+        summary=summary, record_id=stored.id, measured_at=stored.measured_at, diagnosis=diagnosis
+    )

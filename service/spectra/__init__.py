@@ -1,0 +1,1 @@
+"""Envelope spectra of stored records, as JSON arrays and as PNG plots."""
