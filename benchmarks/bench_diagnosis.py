@@ -11,8 +11,9 @@ noise) on the 6205, at 12 kHz and at 48 kHz:
 * cold: the signature library is cleared first, so the call simulates it;
 * evidence only (``model_matching=False``) for comparison.
 
-The machine's load average is printed: the figures are only meaningful when
-nothing else runs.
+The machine's load average is printed: wall times are only meaningful when
+nothing else runs; the process CPU time is printed too (closer to the idle
+machine's wall time under load, since the engine is single-threaded).
 """
 
 from __future__ import annotations
@@ -56,15 +57,19 @@ def _record(fs_hz: float, duration_s: float = 10.0, seed: int = 7) -> np.ndarray
     return y + rng.standard_normal(n) * y.std() * 10 ** (12 / 20)
 
 
-def _time(x: np.ndarray, fs_hz: float, model_matching: bool, n_runs: int) -> tuple[float, object]:
+def _time(
+    x: np.ndarray, fs_hz: float, model_matching: bool, n_runs: int
+) -> tuple[float, float, object]:
+    """Median wall time, median CPU time of this process, last Diagnosis."""
     geom = get_bearing(BEARING)
-    times = []
+    wall, cpu = [], []
     d = None
     for _ in range(n_runs):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         d = diagnose(x, fs_hz=fs_hz, geometry=geom, rpm=RPM, model_matching=model_matching)
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), d
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall), statistics.median(cpu), d
 
 
 def _peak_mib(x: np.ndarray, fs_hz: float) -> float:
@@ -90,17 +95,18 @@ def main() -> int:
         if clear_signature_cache is not None:
             clear_signature_cache()
         try:
-            t_cold, _ = _time(x, fs_hz, model_matching=True, n_runs=1)
+            t_cold, _, _ = _time(x, fs_hz, model_matching=True, n_runs=1)
         except Exception as exc:  # the simulator may be unavailable
             print(f"fs={fs_hz:.0f} Hz: model matching failed ({exc!r}); evidence only")
             matching_ok = False
             t_cold = float("nan")
-        t_warm, d = _time(x, fs_hz, model_matching=matching_ok, n_runs=N_RUNS)
-        t_ev, _ = _time(x, fs_hz, model_matching=False, n_runs=N_RUNS)
+        t_warm, c_warm, d = _time(x, fs_hz, model_matching=matching_ok, n_runs=N_RUNS)
+        t_ev, _, _ = _time(x, fs_hz, model_matching=False, n_runs=N_RUNS)
         peak = _peak_mib(x, fs_hz) if matching_ok else float("nan")
         verdict = getattr(d, "verdict", "?")
         print(
-            f"fs={fs_hz:.0f} Hz, 10 s: warm {t_warm:.3f} s (median of {N_RUNS}), "
+            f"fs={fs_hz:.0f} Hz, 10 s: warm {t_warm:.3f} s wall / {c_warm:.3f} s CPU "
+            f"(median of {N_RUNS}), "
             f"cold signatures {t_cold:.2f} s, evidence only {t_ev:.3f} s, "
             f"peak memory {peak:.1f} MiB, verdict {verdict}"
         )

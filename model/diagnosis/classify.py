@@ -19,7 +19,8 @@ Pipeline
      strongest line removed it must still be significant at ``ROBUST_P``;
      lines on a shaft harmonic never count (``search_family``);
    * none significant -> ``healthy``, unless a family failed only the
-     one-line check -> ``no_call`` (weak evidence);
+     one-line check or the record holds fewer than
+     ``MIN_REVOLUTIONS_HEALTHY`` revolutions -> ``no_call`` (weak evidence);
    * one family, or one family ahead of the next significant one by
      ``MARGIN_DECADES`` -> that family; otherwise ``no_call`` (contradictory),
      unless model matching separates the two (score ratio >= ``MATCH_RATIO``).
@@ -76,6 +77,9 @@ N_HARMONICS_MODULATED = 3
 # the slip range seen in practice (~5 %, Patil et al. 2010); wider, the combs
 # of different families start to overlap.
 MAX_TOLERANCE = 0.05
+# Fewer shaft revolutions than this cannot support a healthy verdict: the SES
+# averages (8 revolutions each at least) would be too few to trust the floor.
+MIN_REVOLUTIONS_HEALTHY = 20.0
 # Families searched and their sidebands per side.
 _SIDEBANDS = {"outer": 0, "inner": 1, "ball": 1}
 
@@ -152,6 +156,11 @@ def diagnose(
     scan = scans["whitened"]
     matches = _match(evidence, geometry, fr, load_n) if model_matching else None
     verdict, conf = _decide(sig, matches, notes)
+    n_revs = x.size / fs * fr
+    if verdict == "healthy" and n_revs < MIN_REVOLUTIONS_HEALTHY:
+        # Absence of evidence in a few revolutions is no evidence of health.
+        notes.append(f"record holds {n_revs:.1f} revolutions: too short for a healthy verdict")
+        verdict, conf = "no_call", 0.5
     if verdict in evidence:
         notes.append(f"{verdict} evidence from the {view_of[verdict]} record")
     return _assemble(verdict, conf, speed, ff, scan, evidence, sig, matches, model_matching, notes)

@@ -63,6 +63,19 @@ def test_plain_noise_is_healthy(rng, bearing: str) -> None:
     assert d.evidence == ()
 
 
+def test_too_short_a_record_is_no_call_not_healthy(rng) -> None:
+    # 0.25 s at 1800 rpm: 7.5 revolutions.
+    d = diagnose(
+        rng.standard_normal(3000),
+        fs_hz=FS,
+        geometry=get_bearing(BEARINGS[0]),
+        rpm=1800.0,
+        model_matching=False,
+    )
+    assert d.verdict == "no_call"
+    assert any("too short" in n for n in d.notes)
+
+
 def test_impulse_train_at_a_shaft_harmonic_is_no_fault(rng) -> None:
     # 3 f_r is 1.7 % from the 6203's BPFO (3.053 f_r): inside the slip range,
     # but every line is a shaft harmonic.
