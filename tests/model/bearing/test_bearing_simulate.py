@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
@@ -259,3 +260,16 @@ def test_clearance_strengthens_the_varying_compliance_vibration(
         freq, amp = amplitude_spectrum(result.acceleration_x, fs_hz=result.fs_hz)
         lines.append(line_amplitude(freq, amp, freqs.bpfo_hz, half_width_hz=1.5))
     assert lines[0] < lines[1] < lines[2]
+
+
+def test_finite_ball_response_grows_with_length_for_both_races(
+    paper_bearing: BearingGeometry,
+) -> None:
+    # What sizing relies on: with the correction on, a longer defect lets the ball drop
+    # deeper and for longer, so the response keeps growing over 0.2-2 mm.
+    lengths = (0.2e-3, 0.5e-3, 1e-3, 2e-3)
+    for race in ("outer", "inner"):
+        cases = [SimulationCase(20.0, 100.0, Defect(race, length, 0.1e-3)) for length in lengths]
+        results = simulate_batch(paper_bearing, cases, duration_s=0.5)
+        rms = [float(np.std(r.acceleration_x)) for r in results]
+        assert all(a < b for a, b in itertools.pairwise(rms)), race
