@@ -10,7 +10,6 @@ from __future__ import annotations
 import hashlib
 import io
 import math
-import traceback
 from dataclasses import dataclass, field
 from pathlib import Path, PurePath
 from typing import Any
@@ -140,7 +139,7 @@ def run_task(task: RecordTask) -> RecordResult:
             model_matching=task.model_matching,
         )
     except Exception as exc:  # one record's failure must not end the run
-        return error_result(task, f"{type(exc).__name__}: {exc}", detail=traceback.format_exc())
+        return error_result(task, f"{type(exc).__name__}: {exc}")
     return result_from_diagnosis(task, diagnosis, fs_hz=fs_hz, rpm=rpm)
 
 
@@ -170,8 +169,8 @@ def result_from_diagnosis(
     )
 
 
-def error_result(task: RecordTask, error: str, *, detail: str | None = None) -> RecordResult:
-    del detail  # kept for a future debug flag; the one-line error is what users read
+def error_result(task: RecordTask, error: str) -> RecordResult:
+    """The result of a record that could not be scored (one line saying why)."""
     return RecordResult(
         index=task.index,
         file=task.spec.file,

@@ -172,3 +172,22 @@ def test_limit_reads_the_first_rows(synthetic_dir: Path) -> None:
         "healthy_a.npz",
         "healthy_b.npz",
     ]
+
+
+def test_a_record_that_cannot_be_decoded_is_an_error_of_its_row(
+    tmp_path: Path, synthetic_dir: Path
+) -> None:
+    root = _dataset_with_rows(
+        tmp_path / "corrupt",
+        synthetic_dir,
+        [
+            f"broken.npz,outer,{BEARING},1750,0.5,0,bench",
+            f"inner_a.npz,inner,{BEARING},1750,0.5,0,bench",
+        ],
+    )
+    (root / "broken.npz").write_bytes(b"PK\x03\x04 not really a zip archive")
+    evaluation = evaluate_dataset(root, model_matching=False)
+    (error,) = evaluation.errors
+    assert error["row"] == 2 and error["file"] == "broken.npz"
+    assert error["error"]  # the reader's message, one line
+    assert [r["file"] for r in evaluation.to_dict()["records"]] == ["inner_a.npz"]
