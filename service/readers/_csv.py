@@ -141,8 +141,9 @@ def _table(text: str) -> _Table:
     first = next(rows, None)
     if first is None:
         raise ReaderError("csv: no data lines (the file is empty)", source_format=_FMT)
-    delimiter = _delimiter(first[1])
-    fields = _split(first[1], delimiter)
+    first_data = _uncommented(first[1])
+    delimiter = _delimiter(first_data)
+    fields = _split(first_data, delimiter)
     if all(_is_number(f.replace(",", ".") if delimiter != "," else f) for f in fields):
         return _Table(text, 1, None, delimiter, len(fields), comments)
     second = next(rows, None)
@@ -151,9 +152,10 @@ def _table(text: str) -> _Table:
             f"csv: a header ({', '.join(fields)}) but no data lines", source_format=_FMT
         )
     # The first data line tells the delimiter: a header may hold spaces, commas, units.
-    delimiter = _delimiter(second[1])
+    second_data = _uncommented(second[1])
+    delimiter = _delimiter(second_data)
     header = _split(first[1], delimiter)
-    n_columns = len(_split(second[1], delimiter))
+    n_columns = len(_split(second_data, delimiter))
     if n_columns == 1:
         header = [first[1].strip('"').strip("'")]
     elif len(header) != n_columns:
@@ -164,6 +166,10 @@ def _table(text: str) -> _Table:
         )
     body_start = _nth_line_end(text, first[0])
     return _Table(text[body_start:], first[0] + 1, header, delimiter, n_columns, comments)
+
+
+def _uncommented(line: str) -> str:
+    return line.split("#", 1)[0].strip()
 
 
 def _nth_line_end(text: str, line: int) -> int:
@@ -180,7 +186,7 @@ def _nth_line_end(text: str, line: int) -> int:
 def _locate_error(table: _Table, decimal_comma: bool) -> ReaderError:
     """The first line that does not parse, named by its line number in the file."""
     for number, line in table.rows():
-        fields = _split(line.split("#", 1)[0], table.delimiter)
+        fields = _split(_uncommented(line), table.delimiter)
         if len(fields) != table.n_columns:
             return ReaderError(
                 f"csv: line {number} has {len(fields)} fields, expected {table.n_columns}",

@@ -468,6 +468,13 @@ def test_rejects_csv_with_unknown_column_or_binary_data() -> None:
         decode_samples("1\n2\n".encode("utf-16"), content_type=CSV)
 
 
+def test_csv_windows_line_endings_and_trailing_comments() -> None:
+    text = "# fs_hz = 100\r\nx\r\n1.5 # first\r\n\r\n-2\r\n# done\r\n"
+    record = decode_samples(text.encode(), content_type=CSV)
+    assert_exact(record, np.array([1.5, -2.0]))
+    assert record.fs_hz == 100.0
+
+
 def test_csv_over_max_samples_before_parsing(samples: np.ndarray) -> None:
     with pytest.raises(TooManySamples, match=r"csv: file holds 4096 samples"):
         decode_samples(encode_csv(samples), content_type=CSV, max_samples=4095)
@@ -694,6 +701,32 @@ def test_unsupported_content_type_lists_the_supported_ones() -> None:
     with pytest.raises(UnsupportedFormat, match=r"cannot tell the format"):
         decode_samples(b"1,2,3", filename="record.xyz")
     assert {OCTET, NPY, NPZ, WAV, CSV, MAT, JSON} <= set(supported_content_types())
+
+
+@pytest.mark.parametrize("rolled", [False, True])
+def test_every_format_decodes_from_a_spooled_upload(samples: np.ndarray, rolled: bool) -> None:
+    """What the API hands over: a SpooledTemporaryFile, in memory or rolled to disk."""
+    import tempfile
+
+    bodies = {
+        OCTET: encode_raw(samples),
+        NPY: encode_npy(samples),
+        NPZ: encode_npz(samples, fs=12000.0),
+        WAV: encode_wav(samples, 12000),
+        CSV: encode_csv(samples),
+        MAT: encode_mat({"acc": samples}),
+        JSON: encode_json(samples),
+    }
+    for content_type, body in bodies.items():
+        with tempfile.SpooledTemporaryFile(max_size=10 if rolled else 10**8) as upload:
+            upload.write(body)
+            upload.seek(7)  # wherever the upload left it
+            record = decode_samples(upload, content_type=content_type)
+        assert_exact(record, samples)
+    h5 = encode_mat73({"acc": samples})
+    with tempfile.SpooledTemporaryFile(max_size=10 if rolled else 10**8) as upload:
+        upload.write(h5)
+        assert_exact(decode_samples(upload, content_type=MAT), samples)
 
 
 def test_missing_file_is_a_reader_error(tmp_path: Path) -> None:
