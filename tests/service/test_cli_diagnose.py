@@ -194,3 +194,14 @@ def test_simulate_then_diagnose_through_the_console_script(tmp_path: Path) -> No
     result = json.loads(done.stdout)
     assert result["verdict"] == "outer"
     assert result["model_matching"] is True
+
+
+@pytest.mark.parametrize(
+    ("name", "label"),
+    [("12k_DE_IR007_0_105.npz", "inner"), ("12k_DE_OR007at6_0_130.npz", "outer")],
+)
+def test_cwru_records_get_their_label(
+    capsys: pytest.CaptureFixture[str], cwru_dir: Path, name: str, label: str
+) -> None:
+    result = diagnose_json(capsys, cwru_dir / name)
+    assert result["verdict"] == label
