@@ -88,6 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
 # Modules that add their own subcommand with ``register(subparsers)``.
 _COMMAND_MODULES: tuple[str, ...] = (
     "service.commands.keys",
+    "service.commands.blobs",
     "service.commands.evaluate",
     "service.commands.simulate",
     "service.commands.diagnose",

@@ -11,6 +11,7 @@ from pydantic import AwareDatetime
 
 from service.auth.deps import ReadPrincipal, WritePrincipal
 from service.deps import SessionDep, SettingsDep
+from service.problems import problem_responses
 from service.records import service
 from service.records.repository import RecordFilters
 from service.records.schemas import RecordMetadata, RecordPage, RecordWithDiagnosis
@@ -38,12 +39,7 @@ and `rpm` (unless the file gives them), `load_n`, `measured_at`, `units`.
     status_code=status.HTTP_201_CREATED,
     summary="Upload a record and diagnose it",
     description=_UPLOAD_DOC,
-    responses={
-        200: {"description": "Never: a replay with the same Idempotency-Key answers 201 too."},
-        413: {"description": "Body or sample count over the limit."},
-        415: {"description": "Unsupported content type."},
-        422: {"description": "Bad samples or metadata (the detail says which)."},
-    },
+    responses=problem_responses(507),
     openapi_extra={
         "requestBody": {
             "required": True,

@@ -143,3 +143,15 @@ def test_openapi_declares_bearer_security(client) -> None:
     schemes = schema["components"]["securitySchemes"]
     assert any(s.get("scheme") == "bearer" for s in schemes.values())
     assert schema["paths"]["/v1/bearings"]["get"]["security"]
+
+
+def test_openapi_documents_errors_as_problem_json(client) -> None:
+    schema = client.get("/openapi.json").json()
+    assert "Problem" in schema["components"]["schemas"]
+    for path, operations in schema["paths"].items():
+        if not path.startswith("/v1"):
+            continue
+        for method, operation in operations.items():
+            for status in ("401", "404", "422"):
+                content = operation["responses"][status]["content"]
+                assert list(content) == ["application/problem+json"], (method, path, status)

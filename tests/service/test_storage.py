@@ -1,0 +1,81 @@
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+import pytest
+
+from service.storage import BlobStore
+
+
+def test_written_blob_round_trips_with_its_hash(tmp_path) -> None:
+    store = BlobStore(tmp_path)
+    x = np.random.default_rng(0).standard_normal(1000)
+    blob = store.write_samples("org/ab/rec.npy", x)
+    np.testing.assert_array_equal(store.read_samples(blob.key), x)
+    assert store.sha256_of(blob.key) == blob.sha256
+    assert blob.n_bytes == store.path(blob.key).stat().st_size
+    # nothing temporary is left next to it
+    assert [p.name for p in store.path(blob.key).parent.iterdir()] == ["rec.npy"]
+
+
+def test_rejects_a_key_that_leaves_the_store(tmp_path) -> None:
+    with pytest.raises(ValueError, match="leaves the store"):
+        BlobStore(tmp_path / "blobs").path("../../etc/passwd")
+
+
+def test_failed_write_leaves_no_file(tmp_path) -> None:
+    store = BlobStore(tmp_path)
+    with pytest.raises(ValueError):
+        store.write_samples("a/b.npy", np.array([object()], dtype=object))
+    assert list((tmp_path / "a").iterdir()) == []
+
+
+def _age(path, seconds: float) -> None:  # type: ignore[no-untyped-def]
+    old = time.time() - seconds
+    os.utime(path, (old, old))
+
+
+def test_sweep_removes_only_old_orphans(tmp_path) -> None:
+    store = BlobStore(tmp_path)
+    kept = store.write_samples("o/kept.npy", np.zeros(4))
+    orphan = store.write_samples("o/orphan.npy", np.zeros(4))
+    young = store.write_samples("o/young.npy", np.zeros(4))
+    stale_upload = store.tmp_dir / "upload-x.part"
+    stale_upload.write_bytes(b"123")
+    for key in (kept.key, orphan.key):
+        _age(store.path(key), 7200)
+    _age(stale_upload, 7200)
+    assert store.sweep_orphans({kept.key}) == 2
+    assert store.path(kept.key).is_file() and store.path(young.key).is_file()
+    assert not store.path(orphan.key).exists() and not stale_upload.exists()
+
+
+def test_blobs_sweep_command_keeps_the_records_samples(
+    client, app, auth, settings, monkeypatch, capsys
+) -> None:
+    from service import cli
+    from service.config import get_settings
+
+    app.state.settings = settings.model_copy(update={"diagnose_on_ingest": False})
+    samples = np.zeros(24_000, np.float32)
+    record = client.post(
+        "/v1/records",
+        params={"bearing": "6205-2RS JEM SKF", "fs_hz": 12_000, "rpm": 1797},
+        content=samples.tobytes(),
+        headers={**auth, "Content-Type": "application/octet-stream"},
+    )
+    assert record.status_code == 201
+    orphan = BlobStore(settings.blob_dir).write_samples("lost/one.npy", samples)
+    monkeypatch.setenv("BCM_DATABASE_URL", settings.database_url)
+    monkeypatch.setenv("BCM_DATA_DIR", str(settings.data_dir))
+    get_settings.cache_clear()
+    try:
+        assert cli.main(["blobs", "sweep", "--older-than-s", "0"]) == 0
+    finally:
+        get_settings.cache_clear()
+    assert "removed 1 orphan" in capsys.readouterr().out
+    assert not BlobStore(settings.blob_dir).path(orphan.key).exists()
+    got = client.get(f"/v1/records/{record.json()['id']}/samples", headers=auth)
+    assert got.status_code == 200
