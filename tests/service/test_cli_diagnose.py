@@ -19,6 +19,7 @@ BEARING = "6205-2RS JEM SKF"
 FS_HZ = 12000.0
 RPM = 1797.0
 BPFO_HZ = 3.5848 * RPM / 60.0  # CWRU's drive-end bearing, outer-race order
+# The console script of the interpreter running the tests (.venv/bin/bearing-cm).
 CONSOLE_SCRIPT = Path(sys.executable).with_name("bearing-cm")
 
 pytest.importorskip("model.diagnosis", reason="the diagnosis engine is not installed")
@@ -179,6 +180,8 @@ def test_simulated_inner_race_defect_is_diagnosed_inner(
 @pytest.mark.slow
 def test_simulate_then_diagnose_through_the_console_script(tmp_path: Path) -> None:
     """The installed ``bearing-cm``, as a user runs it (signature matching on)."""
+    if not CONSOLE_SCRIPT.is_file():
+        pytest.skip(f"no console script at {CONSOLE_SCRIPT}: install with `make test`")
     path = tmp_path / "outer.npz"
     simulate = [
         str(CONSOLE_SCRIPT), "simulate", "--bearing", "6205", "--rpm", "1797", "--load-n", "500",
