@@ -69,7 +69,8 @@ def _human(summary: dict[str, Any]) -> str:
     ff = summary["fault_frequencies_hz"]
     defect = summary["defect"]
     what = "healthy bearing" if defect is None else (
-        f"{defect['race']}-race defect {defect['length_m'] * 1e3:g} mm long, "
+        f"{defect['race']}{'' if defect['race'] == 'ball' else '-race'} defect "
+        f"{defect['length_m'] * 1e3:g} mm long, "
         f"{defect['depth_m'] * 1e3:g} mm deep at {math.degrees(defect['position_rad']):g} deg"
     )  # fmt: skip
     lines = [
