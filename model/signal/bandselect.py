@@ -169,7 +169,9 @@ def scan_spectrum(
         env = band_envelope(spec, (lo, hi), max_cyclic_hz=need)
         sq = env.envelope.real**2 + env.envelope.imag**2
         kurt[i] = kurtosis_of_power(sq)
-        ses = ses_of_power(sq, fs_hz=env.fs_hz, band_hz=env.band_hz, segment_s=seg_s)
+        ses = ses_of_power(
+            sq, fs_hz=env.fs_hz, band_hz=env.band_hz, segment_s=seg_s, max_frequency_hz=need
+        )
         nses = normalise_ses(ses, max_frequency_hz=reach)
         for j, fam in enumerate(families):
             fit = _comb(

@@ -145,23 +145,59 @@ def averaged_ses(env: BandEnvelope, *, segment_s: float) -> AveragedSES:
 
 
 def ses_of_power(
-    sq: np.ndarray, *, fs_hz: float, band_hz: tuple[float, float], segment_s: float
+    sq: np.ndarray,
+    *,
+    fs_hz: float,
+    band_hz: tuple[float, float],
+    segment_s: float,
+    max_frequency_hz: float | None = None,
 ) -> AveragedSES:
-    """``averaged_ses`` of a squared envelope already computed (arguments checked)."""
+    """``averaged_ses`` of a squared envelope already computed (arguments checked).
+
+    With ``max_frequency_hz`` the squared envelope of a wide band is first
+    low-passed and resampled (FFT truncation) to 2.5 times that frequency: the
+    spectrum below it is unchanged and the averaging costs a fraction.
+    """
+    if max_frequency_hz is not None and fs_hz > _DECIMATE_ABOVE * max_frequency_hz:
+        sq, fs_hz = _resample_low(sq, fs_hz, _DECIMATED_RATE * max_frequency_hz)
     n = sq.size
-    nper = int(min(max(round(segment_s * fs_hz), 16), n))
+    # A fast length itself, so that no zero padding correlates the bins the
+    # noise law treats as independent.
+    nper = int(min(sfft.next_fast_len(max(round(segment_s * fs_hz), 16), real=True), n))
     hop = max(nper // 2, 1)
     # The record mean, not each segment's: the Hann window keeps what is left
     # of a segment's own mean in bins 0-1, which the evidence never uses.
     segs = np.lib.stride_tricks.sliding_window_view(sq - sq.mean(), nper)[::hop]
     n_seg = segs.shape[0]
     w = _hann(nper)
-    nfft = sfft.next_fast_len(nper, real=True)
+    nfft = nper
     spec = sfft.rfft(segs * w, n=nfft, axis=-1)
     power = (spec.real**2 + spec.imag**2).mean(axis=0) * (2.0 / w.sum() ** 2)
     freq = np.arange(power.size) * (fs_hz / nfft)
     dof = 2.0 * n_seg / (1.0 + 2.0 * _HANN_OVERLAP_CORR**2) if n_seg > 1 else 2.0
     return AveragedSES(frequency_hz=freq, power=power, dof=dof, band_hz=band_hz)
+
+
+# Resample the squared envelope when its rate exceeds 4x the highest frequency
+# needed, to 2.5x that frequency (the top 20 % of the new band is left unused).
+_DECIMATE_ABOVE = 4.0
+_DECIMATED_RATE = 2.5
+# Samples dropped at each end after resampling (the seam's ringing).
+_RESAMPLE_EDGE = 32
+
+
+def _resample_low(sq: np.ndarray, fs_hz: float, fs_new_hz: float) -> tuple[np.ndarray, float]:
+    n = sq.size
+    n_fft = sfft.next_fast_len(n, real=True)
+    spec = sfft.rfft(sq - sq.mean(), n=n_fft)
+    m = sfft.next_fast_len(int(np.ceil(n_fft * fs_new_hz / fs_hz)), real=True)
+    low = sfft.irfft(spec[: m // 2 + 1], n=m) * (m / n_fft)
+    fs_low = fs_hz * m / n_fft
+    # The truncated spectrum rings at the circular seam between the record's
+    # end and start: drop that stretch at both ends.
+    n_low = round(n * m / n_fft)
+    edge = min(_RESAMPLE_EDGE, max((n_low - 16) // 2, 0))
+    return low[edge : n_low - edge], fs_low
 
 
 @functools.lru_cache(maxsize=64)
