@@ -15,6 +15,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
@@ -271,3 +272,29 @@ def has_route(server: LiveServer, path: str) -> bool:
     """Whether the live server's OpenAPI document lists ``path``."""
     paths = httpx.get(f"{server.url}/openapi.json", timeout=30.0).json().get("paths", {})
     return path in paths
+
+
+class PeakRss:
+    """The peak resident memory of a live server, sampled every 5 ms in a thread."""
+
+    def __init__(self, server: LiveServer) -> None:
+        self.server = server
+        self.peak = server.rss_bytes()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        import psutil
+
+        while not self._stop.is_set():
+            with suppress(psutil.Error):
+                self.peak = max(self.peak, self.server.rss_bytes())
+            time.sleep(0.005)
+
+    def __enter__(self) -> PeakRss:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()

@@ -7,13 +7,12 @@ from __future__ import annotations
 
 import select
 import socket
-import threading
 import time
 from collections.abc import Iterable, Iterator
 
 import httpx
 import pytest
-from bcm_live import BEARING, LiveServer, has_route, record_samples, running_server
+from bcm_live import BEARING, LiveServer, PeakRss, has_route, record_samples, running_server
 from sqlalchemy import create_engine, text
 
 LIMIT = 1024 * 1024
@@ -174,29 +173,6 @@ def _chunked(total: int, size: int = 64 * 1024) -> Iterator[bytes]:
     yield b"0\r\n\r\n"
 
 
-class _PeakRss:
-    """Samples the server's resident memory every 10 ms in a thread."""
-
-    def __init__(self, server: LiveServer) -> None:
-        self.server = server
-        self.peak = server.rss_bytes()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            self.peak = max(self.peak, self.server.rss_bytes())
-            time.sleep(0.01)
-
-    def __enter__(self) -> _PeakRss:
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self._stop.set()
-        self._thread.join()
-
-
 def test_a_chunked_body_without_length_is_413_with_memory_bounded(
     limited: tuple[LiveServer, str],
 ) -> None:
@@ -204,7 +180,7 @@ def test_a_chunked_body_without_length_is_413_with_memory_bounded(
     before = _record_count(server)
     head = _head(key, {"Content-Type": "application/octet-stream", "Transfer-Encoding": "chunked"})
     baseline = server.rss_bytes()
-    with _PeakRss(server) as rss:
+    with PeakRss(server) as rss:
         status, reply, sent = _exchange(server, head, _chunked(64 * MIB))
     growth = rss.peak - baseline
     print(

@@ -1,0 +1,211 @@
+"""The REST service end to end on loopback (issue 5's benchmark).
+
+Run ``python benchmarks/bench_service.py``. It starts ``bearing-cm serve`` (uvicorn, one
+worker, SQLite in a temporary directory), creates a key with ``bearing-cm keys create``,
+warms the server (the first diagnosis builds the signature library), then measures:
+
+* ingest + diagnose throughput: 10 s of ``POST /v1/records`` with 12 kHz float32 records
+  of 10 s (480 kB raw bodies), from 4 client threads; target >= 20 records/s;
+* ``GET /v1/records/{id}/diagnosis`` latency p50/p99 with 100 concurrent requests;
+* peak resident memory of the server while a 60 s, 48 kHz float32 record (11.5 MB) is
+  uploaded and diagnosed; target <= 300 MB (the idle figure is printed beside it).
+
+It prints the figures and one PASS/FAIL line per target, and always exits 0. The machine's
+load average is printed too: figures are only meaningful when nothing else runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import sys
+import threading
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "tests" / "reliability"))
+
+from bcm_live import BEARING, LiveServer, PeakRss, running_server  # noqa: E402
+
+MIB = 1024 * 1024
+THROUGHPUT_TARGET = 20.0  # records/s
+MEMORY_TARGET_MB = 300.0
+
+
+def _record(rng: np.random.Generator, *, fs_hz: float, duration_s: float) -> bytes:
+    """A bearing-like record: shaft line, impulses at the BPFI of the 6205, noise."""
+    n = int(fs_hz * duration_s)
+    t = np.arange(n) / fs_hz
+    signal = 0.2 * np.sin(2 * np.pi * 29.95 * t) + rng.normal(0.0, 0.5, n)
+    impulses = np.zeros(n)
+    impulses[(np.arange(0, duration_s, 1 / 162.2) * fs_hz).astype(int)] = 3.0
+    ring = np.exp(-np.arange(200) / 20.0) * np.sin(2 * np.pi * 3000 * np.arange(200) / fs_hz)
+    signal += np.convolve(impulses, ring)[:n]
+    return signal.astype("<f4").tobytes()
+
+
+def _post(client: httpx.Client, key: str, body: bytes, fs_hz: float) -> httpx.Response:
+    return client.post(
+        "/v1/records",
+        params={"bearing": BEARING, "fs_hz": fs_hz, "rpm": 1797},
+        content=body,
+        headers={"Authorization": f"Bearer {key}", "Content-Type": "application/octet-stream"},
+        timeout=300,
+    )
+
+
+def _percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(np.asarray(values), q)) if values else float("nan")
+
+
+def measure_throughput(
+    server: LiveServer, key: str, *, seconds: float, threads: int
+) -> tuple[int, int, float, list[str], list[float]]:
+    """(records stored, errors, elapsed, ids, latencies) of a fixed-length upload run."""
+    bodies = [_record(np.random.default_rng(i), fs_hz=12_000, duration_s=10.0) for i in range(8)]
+    ids: list[str] = []
+    latencies: list[float] = []
+    errors = [0]
+    lock = threading.Lock()
+    stop_at = time.monotonic() + seconds
+
+    def worker(n: int) -> None:
+        with httpx.Client(base_url=server.url) as client:
+            i = n
+            while time.monotonic() < stop_at:
+                started = time.monotonic()
+                try:
+                    answer = _post(client, key, bodies[i % len(bodies)], 12_000)
+                except httpx.HTTPError:
+                    answer = None
+                with lock:
+                    if answer is not None and answer.status_code == 201:
+                        ids.append(answer.json()["id"])
+                        latencies.append(time.monotonic() - started)
+                    else:
+                        errors[0] += 1
+                i += threads
+
+    started = time.monotonic()
+    pool = [threading.Thread(target=worker, args=(n,)) for n in range(threads)]
+    for thread in pool:
+        thread.start()
+    for thread in pool:
+        thread.join()
+    return len(ids), errors[0], time.monotonic() - started, ids, latencies
+
+
+async def _get_latencies(
+    url: str, key: str, ids: list[str], *, concurrency: int, total: int
+) -> tuple[list[float], int]:
+    latencies: list[float] = []
+    errors = 0
+    queue: asyncio.Queue[str] = asyncio.Queue()
+    for i in range(total):
+        queue.put_nowait(ids[i % len(ids)])
+    limits = httpx.Limits(max_connections=concurrency, max_keepalive_connections=concurrency)
+    async with httpx.AsyncClient(
+        base_url=url, headers={"Authorization": f"Bearer {key}"}, limits=limits, timeout=120
+    ) as client:
+
+        async def worker() -> None:
+            nonlocal errors
+            while not queue.empty():
+                record_id = queue.get_nowait()
+                started = time.monotonic()
+                try:
+                    answer = await client.get(f"/v1/records/{record_id}/diagnosis")
+                    ok = answer.status_code == 200
+                except httpx.HTTPError:
+                    ok = False
+                if ok:
+                    latencies.append(time.monotonic() - started)
+                else:
+                    errors += 1
+
+        await asyncio.gather(*(worker() for _ in range(concurrency)))
+    return latencies, errors
+
+
+def _verdict(ok: bool) -> str:
+    return "PASS" if ok else "FAIL"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=10.0, help="throughput run length")
+    parser.add_argument("--threads", type=int, default=4, help="uploading client threads")
+    parser.add_argument("--gets", type=int, default=2000, help="GET diagnosis requests")
+    args = parser.parse_args(argv)
+    print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+    with running_server("sqlite") as server:
+        key = server.create_key("bench", "write")
+        idle_rss = server.rss_bytes()
+        with httpx.Client(base_url=server.url) as client:
+            started = time.monotonic()
+            warm = [_record(np.random.default_rng(99), fs_hz=12_000, duration_s=10.0)] * 3
+            for body in warm:
+                assert _post(client, key, body, 12_000).status_code == 201
+            print(f"warm-up: 3 uploads in {time.monotonic() - started:.1f} s")
+
+        stored, errors, elapsed, ids, post_lat = measure_throughput(
+            server, key, seconds=args.seconds, threads=args.threads
+        )
+        rate = stored / elapsed
+        print(
+            f"ingest + diagnose: {stored} records of 10 s at 12 kHz in {elapsed:.1f} s "
+            f"= {rate:.1f} records/s ({args.threads} clients), {errors} errors; POST "
+            f"p50 {_percentile(post_lat, 50) * 1e3:.0f} ms, "
+            f"p99 {_percentile(post_lat, 99) * 1e3:.0f} ms"
+        )
+
+        started = time.monotonic()
+        latencies, get_errors = asyncio.run(
+            _get_latencies(server.url, key, ids or ["none"], concurrency=100, total=args.gets)
+        )
+        get_wall = time.monotonic() - started
+        p50, p99 = _percentile(latencies, 50), _percentile(latencies, 99)
+        print(
+            f"GET diagnosis, 100 concurrent: {len(latencies)} ok, {get_errors} errors; "
+            f"p50 {p50 * 1e3:.0f} ms, p99 {p99 * 1e3:.0f} ms, "
+            f"{len(latencies) / get_wall:.0f} req/s"
+        )
+
+        big = _record(np.random.default_rng(7), fs_hz=48_000, duration_s=60.0)
+        before = server.rss_bytes()
+        with PeakRss(server) as rss, httpx.Client(base_url=server.url) as client:
+            started = time.monotonic()
+            answer = _post(client, key, big, 48_000)
+            upload_s = time.monotonic() - started
+        peak_mb = rss.peak / MIB
+        print(
+            f"60 s 48 kHz record ({len(big) / MIB:.1f} MiB): {answer.status_code} in "
+            f"{upload_s:.1f} s; server RSS idle {idle_rss / MIB:.0f} MiB, before "
+            f"{before / MIB:.0f} MiB, peak {peak_mb:.0f} MiB (+{(rss.peak - before) / MIB:.0f} MiB)"
+        )
+
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
+    print(
+        f"{_verdict(rate >= THROUGHPUT_TARGET and errors == 0)} ingest + diagnose "
+        f"{rate:.1f} records/s (target >= {THROUGHPUT_TARGET:.0f}, ratio "
+        f"{rate / THROUGHPUT_TARGET:.2f})"
+    )
+    print(
+        f"{_verdict(get_errors == 0)} GET diagnosis at 100 concurrent: p50 {p50 * 1e3:.0f} ms, "
+        f"p99 {p99 * 1e3:.0f} ms, {get_errors} errors"
+    )
+    print(
+        f"{_verdict(peak_mb <= MEMORY_TARGET_MB and answer.status_code == 201)} peak server "
+        f"memory {peak_mb:.0f} MiB during the 60 s 48 kHz upload (target <= "
+        f"{MEMORY_TARGET_MB:.0f}, ratio {peak_mb / MEMORY_TARGET_MB:.2f})"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
