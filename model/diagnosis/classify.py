@@ -47,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from model.bearing import fault_frequencies
 from model.diagnosis.result import ALGORITHM_VERSION, Diagnosis, EvidenceLine
 from model.errors import ParameterError
 from model.signal._filterbank import record_spectrum, whitened_spectrum
@@ -80,8 +81,6 @@ MAX_TOLERANCE = 0.05
 # Fewer shaft revolutions than this cannot support a healthy verdict: the SES
 # averages (8 revolutions each at least) would be too few to trust the floor.
 MIN_REVOLUTIONS_HEALTHY = 20.0
-# Families searched and their sidebands per side.
-_SIDEBANDS = {"outer": 0, "inner": 1, "ball": 1}
 
 
 def diagnose(
@@ -125,8 +124,6 @@ def diagnose(
             raise ParameterError(f"geometry must be a BearingGeometry, got {geometry!r}")
     if not isinstance(model_matching, bool):
         raise ParameterError(f"model_matching must be a bool, got {model_matching!r}")
-
-    from model.bearing.kinematics import fault_frequencies
 
     notes: list[str] = []
     raw = record_spectrum(x, fs)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from model.errors import ParameterError
-from model.signal._filterbank import BandEnvelope, RecordSpectrum, band_envelope, record_spectrum
+from model.signal._filterbank import BandEnvelope, band_envelope, record_spectrum
 from model.signal._validate import positive, signal_1d
 
 # Segments over which the kurtosis is taken as a median (single-burst guard).
@@ -163,4 +163,10 @@ def fast_kurtogram(
     )
 
 
-__all__ = ["Kurtogram", "RecordSpectrum", "envelope_kurtosis", "fast_kurtogram", "tree_bands"]
+__all__ = [
+    "Kurtogram",
+    "envelope_kurtosis",
+    "fast_kurtogram",
+    "kurtosis_of_power",
+    "tree_bands",
+]
