@@ -126,6 +126,7 @@ def _warm_signature_library(
     # building it here first, at the same refined speed, with the SQL store behind it,
     # makes that call a cache hit and keeps the library across restarts and replicas.
     speed = refine_speed(samples, fs_hz=record.fs_hz, nominal_hz=record.rpm / 60.0)
+    # (concurrent requests for one library wait for the first build: see signatures.py)
     build_signature_library(
         geometry, shaft_speed_hz=speed.shaft_speed_hz, load_n=load_n, store=store
     )

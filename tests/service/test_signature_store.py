@@ -80,3 +80,53 @@ def test_signature_library_survives_an_app_restart(settings, monkeypatch) -> Non
     finally:
         _empty_tables(second.state.engine)
         second.state.engine.dispose()
+
+
+def test_concurrent_diagnoses_simulate_a_missing_library_once(  # type: ignore[no-untyped-def]
+    app, client, auth, settings, monkeypatch
+):
+    import threading
+    import uuid
+
+    from sqlalchemy import delete
+
+    from model.diagnosis import signatures
+    from service.db import session_scope
+    from service.diagnoses.service import run_diagnosis
+    from service.orm.diagnoses import SignatureLibraryEntry
+    from service.orm.records import Record
+
+    record_id = uuid.UUID(post_record(client, auth, "outer")["id"])
+    # neither the memory nor the database holds the library any more
+    with session_scope(app.state.engine) as session:
+        session.execute(delete(SignatureLibraryEntry))
+    signatures.clear_signature_cache()
+    calls: list[int] = []
+    simulate_cases = signatures._simulate_cases
+
+    def counting(*args, **kwargs):  # type: ignore[no-untyped-def]
+        calls.append(1)
+        return simulate_cases(*args, **kwargs)
+
+    monkeypatch.setattr(signatures, "_simulate_cases", counting)
+    start = threading.Barrier(3)
+    failures: list[BaseException] = []
+
+    def rerun() -> None:
+        try:
+            start.wait()
+            with session_scope(app.state.engine) as session:
+                record = session.get(Record, record_id)
+                run_diagnosis(session, record, settings=settings)
+        except BaseException as exc:  # reported below, in the test's thread
+            failures.append(exc)
+
+    threads = [threading.Thread(target=rerun) for _ in range(3)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert failures == []
+    assert len(calls) == 1
+    with session_scope(app.state.engine) as session:
+        assert _store(session).count() == 1
