@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi import APIRouter, FastAPI
 
 from service import __doc__ as service_doc
@@ -12,6 +14,7 @@ from service.db import make_engine
 from service.diagnoses.router import router as diagnoses_router
 from service.errors import install_error_handlers
 from service.health.router import router as health_router
+from service.problems import as_problem_json, problem_responses
 from service.records.router import router as records_router
 from service.simulations.router import router as simulations_router
 from service.spectra.router import router as spectra_router
@@ -33,12 +36,27 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     install_error_handlers(app)
     app.include_router(health_router)
     app.include_router(_v1_router())
+    _document_problems(app)
     return app
+
+
+def _document_problems(app: FastAPI) -> None:
+    """The OpenAPI document shows the errors as the problem+json they are."""
+    build = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            app.openapi_schema = as_problem_json(build())
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
 
 
 def _v1_router() -> APIRouter:
     """Every ``/v1`` route; each takes ``ReadPrincipal`` or ``WritePrincipal`` (API key)."""
-    v1 = APIRouter(prefix="/v1")
+    v1 = APIRouter(
+        prefix="/v1", responses=problem_responses(400, 401, 403, 404, 409, 413, 415, 422)
+    )
     v1.include_router(bearings_router)
     v1.include_router(assets_router)
     v1.include_router(records_router)

@@ -24,8 +24,8 @@ class BearingCreate(BaseModel):
 
     name: str = Field(min_length=1, max_length=200, description="Name, unique in the organization.")
     n_balls: int = Field(ge=3, le=200, description="Number of rolling elements Z.")
-    ball_diameter_mm: float = Field(gt=0, le=1000, description="Ball diameter d in mm.")
-    pitch_diameter_mm: float = Field(gt=0, le=10_000, description="Pitch diameter D in mm.")
+    ball_diameter_mm: float = Field(ge=0.01, le=1000, description="Ball diameter d in mm.")
+    pitch_diameter_mm: float = Field(ge=0.1, le=10_000, description="Pitch diameter D in mm.")
     contact_angle_deg: float = Field(
         default=0.0, ge=0, lt=90, description="Nominal contact angle in degrees."
     )

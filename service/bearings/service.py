@@ -159,6 +159,9 @@ def create_bearing(session: Session, org_id: uuid.UUID, payload: BearingCreate) 
         geometry = geometry_of(row)
     except ParameterError as exc:
         raise Unprocessable(f"invalid bearing geometry: {exc}") from exc
+    orders = fault_orders(geometry).as_dict()
+    if not all(math.isfinite(v) for v in orders.values()):
+        raise Unprocessable(f"invalid bearing geometry: its fault orders are not finite ({orders})")
     session.add(row)
     try:
         session.flush()

@@ -347,6 +347,7 @@ def ingest_record(
         n_samples=decoded.n_samples, fs_hz=fs_hz, rpm=rpm, geometry=geometry, settings=settings
     )
     now = datetime.now(UTC)
+    measured_at = _measured_at(meta, now)
     load_n = meta.load_n if meta.load_n is not None else (point.load_n if point else None)
     resolved = {
         "point_id": point.id if point else None,
@@ -387,7 +388,7 @@ def ingest_record(
         units=meta.units or "g",
         n_samples=decoded.n_samples,
         source_format=decoded.source_format,
-        measured_at=_measured_at(meta, now),
+        measured_at=measured_at,
         created_at=now,
         blob_key=blob.key,
         blob_sha256=blob.sha256,

@@ -216,7 +216,6 @@ def test_schemathesis_finds_no_server_error(api: Api) -> None:
     assert outcome.server_errors() == []
 
 
-@pytest.mark.xfail(strict=True, reason=_SCHEMA_BUG)
 def test_schemathesis_finds_no_schema_violation(api: Api) -> None:
     assert _run(api, FAST_CASES).schema_violations() == []
 

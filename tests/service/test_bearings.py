@@ -104,3 +104,9 @@ def test_another_organizations_bearing_is_invisible(client, auth, other_key) -> 
     assert OWN["name"] not in names
     # the same name is free in the other organization
     assert client.post("/v1/bearings", headers=other, json=OWN).status_code == 201
+
+
+def test_rejects_a_geometry_too_small_to_give_finite_fault_orders(client, auth) -> None:
+    response = client.post("/v1/bearings", headers=auth, json={**OWN, "ball_diameter_mm": 2.2e-311})
+    assert response.status_code == 422
+    assert "ball_diameter_mm" in response.json()["detail"]
