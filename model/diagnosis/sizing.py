@@ -29,10 +29,17 @@ What it achieves (figures fixed after the method, not used to set it)
 * CWRU (EDM 0.18-0.71 mm, 3 harmonics in the evidence): 80 correctly classified race
   faults, MAE 0.23 mm, Spearman 0.03, coverage_80 1.00: the size is not resolved,
   and the interval says so (``informative`` False, the note).
-* What would resolve CWRU-sized defects is the entry-to-exit time itself (0.1-0.4 ms
-  here, 1-5 samples at 12 kHz), e.g. from the cepstrum of the impact train or the
-  synchronous average of its envelope, or a trend of one machine's own levels; the
-  line pattern alone does not carry it.
+  Re-measured with the current classifier (``/work/size_eval.py``): 71 correctly
+  classified, Spearman 0.17, coverage_80 0.97, MAE 0.27 mm.
+* The entry-to-exit time is the physical alternative
+  (:mod:`model.diagnosis.entry_exit`: ``L = 2 v_rel dt`` from the pass-averaged
+  squared envelope). It recovers >= 2.6 mm synthetic entry/exit pairs at 12 kHz
+  but resolves only ``dt`` >= ~0.6 ms there (``L`` >= ~2.2 mm at 1800 rpm),
+  while the CWRU notches give 0.05-0.2 ms; on CWRU its 20 significant readings
+  were all wrong (1.5-4 mm), so the diagnosis keeps this estimate. Sizing
+  CWRU-sized defects needs >= 48 kHz broadband records and a model of the single
+  event's envelope, or a trend of one machine's own levels; the line pattern
+  alone does not carry it.
 
 Quantiles come from the posterior CDF taken linear in ln(size) between grid points
 (midpoint rule), so they interpolate smoothly between grid points. An 80 % interval
