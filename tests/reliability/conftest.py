@@ -32,7 +32,7 @@ def _kinds() -> list[str]:
     return ["sqlite", "postgresql"]
 
 
-@pytest.fixture(scope="module", params=_kinds())
+@pytest.fixture(scope="session", params=_kinds())
 def live_kind(request: pytest.FixtureRequest) -> str:
     """The database dialect a live server runs on (PostgreSQL skips without a URL)."""
     if request.param == "postgresql" and not os.environ.get(PG_URL_ENV):
@@ -42,9 +42,9 @@ def live_kind(request: pytest.FixtureRequest) -> str:
     return str(request.param)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def live_server(live_kind: str) -> Iterator[LiveServer]:
-    """One live server per test module and dialect."""
+    """One live server per dialect, shared by the modules (a test may kill and restart it)."""
     with running_server(live_kind) as server:
         yield server
 
