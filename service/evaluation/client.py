@@ -61,9 +61,14 @@ class _Api:
         self.retries = retries
         self.backoff_s = backoff_s
         self.max_backoff_s = max_backoff_s
+        self.unreachable = False
 
     def request(self, method: str, url: str, **kwargs: Any) -> httpx.Response:
+        if self.unreachable:
+            # Another request already spent every retry on it: fail fast, not 119 times.
+            raise ServerError(f"{method} {url} not tried: the server is unreachable")
         last: str = ""
+        transport_failed = False
         for attempt in range(self.retries + 1):
             if attempt:
                 # Full jitter: spreads the retries of concurrent requests after a restart.
@@ -73,11 +78,15 @@ class _Api:
                 response = self.client.request(method, url, **kwargs)
             except httpx.TransportError as exc:  # refused, reset, timed out
                 last = f"{type(exc).__name__}: {exc}"
+                transport_failed = True
                 continue
+            transport_failed = False
             if response.status_code in RETRY_STATUS:
                 last = f"HTTP {response.status_code}: {_detail(response)}"
                 continue
             return response
+        if transport_failed:
+            self.unreachable = True
         raise ServerError(f"{method} {url} failed after {self.retries + 1} attempts ({last})")
 
 
@@ -120,7 +129,7 @@ def idempotency_key(data: bytes, params: Mapping[str, Any]) -> str:
 
     The same bytes with the same parameters always give the same key, so a retried or
     repeated POST is answered with the stored record; the same bytes under other
-    parameters (another rpm, the ablation) are another record.
+    parameters (another rpm or load) are another record.
     """
     digest = hashlib.sha256()
     digest.update(content_hash(data).encode())

@@ -58,3 +58,20 @@ def test_idempotency_key_follows_content_and_parameters() -> None:
     assert key != idempotency_key(b"abd", params)
     assert key != idempotency_key(b"abc", {**params, "rpm": 1772.0})
     assert len(key) <= 255
+
+
+def test_an_unreachable_server_fails_the_rest_fast() -> None:
+    calls = 0
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        nonlocal calls
+        calls += 1
+        raise httpx.ConnectError("refused", request=request)
+
+    api = _api(handler)
+    with pytest.raises(ServerError, match="ConnectError"):
+        api.request("GET", "/v1/records")
+    assert calls == 5
+    with pytest.raises(ServerError, match="unreachable"):
+        api.request("GET", "/v1/records")
+    assert calls == 5
