@@ -233,41 +233,11 @@ def record_read(record: Record) -> RecordRead:
 
 
 def diagnosis_payload(row: Diagnosis) -> dict[str, Any]:
-    """The JSON of a stored diagnosis (the diagnoses package's schema when it has one)."""
-    try:
-        from service.diagnoses.service import read_diagnosis
-    except ImportError:
-        return _diagnosis_columns(row)
+    """The JSON of a stored diagnosis, as GET /v1/records/{id}/diagnosis gives it."""
+    # imported here: the diagnoses package builds on this one
+    from service.diagnoses.service import read_diagnosis
+
     return read_diagnosis(row).model_dump(mode="json")
-
-
-def _diagnosis_columns(row: Diagnosis) -> dict[str, Any]:
-    interval = (
-        [row.size_interval_low_mm, row.size_interval_high_mm]
-        if row.size_interval_low_mm is not None and row.size_interval_high_mm is not None
-        else None
-    )
-    band = (
-        [row.band_low_hz, row.band_high_hz]
-        if row.band_low_hz is not None and row.band_high_hz is not None
-        else None
-    )
-    return {
-        "id": str(row.id),
-        "record_id": str(row.record_id),
-        "verdict": row.verdict,
-        "confidence": row.confidence,
-        "size_mm": row.size_mm,
-        "size_interval_mm": interval,
-        "shaft_speed_hz": row.shaft_speed_hz,
-        "band_hz": band,
-        "fault_frequencies_hz": row.fault_frequencies_hz,
-        "evidence": row.evidence,
-        "signature_match": row.signature_match,
-        "algorithm_version": row.algorithm_version,
-        "parameters": row.parameters,
-        "created_at": row.created_at.isoformat(),
-    }
 
 
 def with_diagnosis(
@@ -282,11 +252,9 @@ def with_diagnosis(
 
 def _diagnose(session: Session, record: Record, settings: Settings) -> RecordWithDiagnosis:
     """Run the diagnosis of a committed record; its failure leaves the record stored."""
+    from service.diagnoses.service import run_diagnosis
+
     if not settings.diagnose_on_ingest:
-        return with_diagnosis(record, None)
-    try:
-        from service.diagnoses.service import run_diagnosis
-    except ImportError:
         return with_diagnosis(record, None)
     try:
         row = run_diagnosis(session, record, settings=settings, load_n=None)

@@ -579,6 +579,25 @@ def test_lists_records_by_latest_verdict(client, app, auth) -> None:
     _problem(client.get("/v1/records?verdict=broken", headers=auth), 422, "verdict")
 
 
+def test_failed_diagnosis_leaves_the_record_stored(
+    client, app, settings, auth, monkeypatch
+) -> None:
+    import service.diagnoses.service as diagnoses
+
+    def broken(*args, **kwargs):  # type: ignore[no-untyped-def]
+        raise RuntimeError("engine down")
+
+    monkeypatch.setattr(diagnoses, "run_diagnosis", broken)
+    app.state.settings = settings  # diagnose on ingest
+    response = _post_raw(client, auth, _signal())
+    assert response.status_code == 201, response.text
+    record = response.json()
+    assert record["diagnosis_status"] == "failed" and record["diagnosis"] is None
+    got = client.get(f"/v1/records/{record['id']}", headers=auth).json()
+    assert got["diagnosis_status"] == "pending"
+    np.testing.assert_array_equal(_samples(client, auth, record["id"]), _signal().astype(float))
+
+
 # --- end to end ----------------------------------------------------------------------
 
 
@@ -586,7 +605,6 @@ def test_lists_records_by_latest_verdict(client, app, auth) -> None:
 def test_cwru_record_posted_end_to_end_gets_its_label(client, app, settings, cwru_dir) -> None:
     import csv
 
-    pytest.importorskip("service.diagnoses.service", reason="no diagnosis engine wired in yet")
     app.state.settings = settings  # diagnose on ingest, as in production
     with (cwru_dir / "manifest.csv").open() as f:
         rows = list(csv.DictReader(f))
