@@ -36,7 +36,9 @@ What it achieves (figures fixed after the method, not used to set it)
   squared envelope). It recovers >= 2.6 mm synthetic entry/exit pairs at 12 kHz
   but resolves only ``dt`` >= ~0.6 ms there (``L`` >= ~2.2 mm at 1800 rpm),
   while the CWRU notches give 0.05-0.2 ms; on CWRU its 20 significant readings
-  were all wrong (1.5-4 mm), so the diagnosis keeps this estimate. Sizing
+  were all wrong (1.5-4 mm), so the diagnosis keeps this estimate
+  (``combine_with_entry_exit`` holds the rule should it be used: entry-to-exit
+  where detected, else this estimate, the note saying which). Sizing
   CWRU-sized defects needs >= 48 kHz broadband records and a model of the single
   event's envelope, or a trend of one machine's own levels; the line pattern
   alone does not carry it.
@@ -56,11 +58,12 @@ from typing import Any
 
 import numpy as np
 
+from model.diagnosis.entry_exit import EntryExitEstimate
 from model.diagnosis.match import HypothesisMatch, MatchResult
 from model.diagnosis.signatures import HYPOTHESES
 from model.errors import ParameterError
 
-__all__ = ["INTERVAL_PROBABILITY", "SizeEstimate", "estimate_size"]
+__all__ = ["INTERVAL_PROBABILITY", "SizeEstimate", "combine_with_entry_exit", "estimate_size"]
 
 INTERVAL_PROBABILITY = 0.8
 # Posterior entropy above this share of the maximum (uniform) counts as "prior".
@@ -190,6 +193,58 @@ def estimate_size(
         interval_mm=(low, high),
         informative=informative,
         note=_note(entry, informative),
+    )
+
+
+def combine_with_entry_exit(signature: SizeEstimate, entry_exit: EntryExitEstimate) -> SizeEstimate:
+    """The entry-to-exit size where it was detected, else the signature size.
+
+    Parameters
+    ----------
+    signature : SizeEstimate
+        From :func:`estimate_size`.
+    entry_exit : EntryExitEstimate
+        From :func:`model.diagnosis.entry_exit.estimate_entry_exit` on the same record.
+
+    Returns
+    -------
+    SizeEstimate
+        ``entry_exit``'s size and interval (mm) when its entry event is
+        significant and resolved, otherwise ``signature``'s; the note says which
+        and why.
+
+    Raises
+    ------
+    ParameterError
+        If either argument is of the wrong type.
+
+    Notes
+    -----
+    The entry-to-exit time measures the length directly (``L = 2 v_rel dt``);
+    the signature posterior only through the harmonic pattern, which is
+    uninformative below ~1.5 mm. No weighting between the two is fitted.
+    """
+    if not isinstance(signature, SizeEstimate):
+        raise ParameterError(f"signature must be a SizeEstimate, got {type(signature).__name__}")
+    if not isinstance(entry_exit, EntryExitEstimate):
+        raise ParameterError(
+            f"entry_exit must be an EntryExitEstimate, got {type(entry_exit).__name__}"
+        )
+    if entry_exit.detected and math.isfinite(entry_exit.size_mm):
+        return SizeEstimate(
+            hypothesis=signature.hypothesis,
+            size_mm=entry_exit.size_mm,
+            interval_mm=entry_exit.interval_mm,
+            informative=True,
+            note=f"Entry-to-exit: {entry_exit.note}; the signature estimate "
+            f"({signature.size_mm:.2f} mm) is not used.",
+        )
+    return SizeEstimate(
+        hypothesis=signature.hypothesis,
+        size_mm=signature.size_mm,
+        interval_mm=signature.interval_mm,
+        informative=signature.informative,
+        note=f"{signature.note} Entry-to-exit not used: {entry_exit.note}.",
     )
 
 

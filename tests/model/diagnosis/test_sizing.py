@@ -125,3 +125,47 @@ def test_rejects_invalid_arguments() -> None:
         estimate_size(result, hypothesis="cage")
     with pytest.raises(ParameterError, match="inner"):
         estimate_size(result, hypothesis="inner")
+
+
+def _entry_exit(detected: bool, size_mm: float = 2.5):  # type: ignore[no-untyped-def]
+    from model.diagnosis.entry_exit import EntryExitEstimate
+
+    return EntryExitEstimate(
+        detected=detected,
+        size_mm=size_mm,
+        interval_mm=(size_mm - 0.4, size_mm + 0.4),
+        dt_s=size_mm * 1e-3 / 3.5,
+        dt_interval_s=(0.0, 1.0),
+        rolling_speed_m_s=1.75,
+        resolution_s=6e-4,
+        p_value=1e-6 if detected else 0.3,
+        n_passes=200,
+        band_hz=(1000.0, 5400.0),
+        note="entry-exit note",
+    )
+
+
+def test_combine_uses_a_detected_entry_exit_and_falls_back_otherwise() -> None:
+    from model.diagnosis.sizing import combine_with_entry_exit
+
+    signature = estimate_size(_entry([1.0] * len(DEFAULT_SIZES_MM)))
+    used = combine_with_entry_exit(signature, _entry_exit(True, 2.5))
+    assert used.size_mm == 2.5 and used.interval_mm == (2.1, 2.9)
+    assert used.informative and used.note.startswith("Entry-to-exit")
+    assert used.hypothesis == signature.hypothesis
+    kept = combine_with_entry_exit(signature, _entry_exit(False, 2.5))
+    assert kept.size_mm == signature.size_mm and kept.interval_mm == signature.interval_mm
+    assert kept.informative == signature.informative
+    assert "Entry-to-exit not used: entry-exit note" in kept.note
+    nan = combine_with_entry_exit(signature, _entry_exit(True, float("nan")))
+    assert nan.size_mm == signature.size_mm
+
+
+def test_combine_rejects_wrong_types() -> None:
+    from model.diagnosis.sizing import combine_with_entry_exit
+
+    signature = estimate_size(_entry([1.0] * len(DEFAULT_SIZES_MM)))
+    with pytest.raises(ParameterError, match="signature"):
+        combine_with_entry_exit({"size_mm": 1.0}, _entry_exit(True))  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="entry_exit"):
+        combine_with_entry_exit(signature, None)  # type: ignore[arg-type]
