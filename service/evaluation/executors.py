@@ -7,6 +7,7 @@ order; the metrics sort them back into manifest order). All run the same ``run_t
 from __future__ import annotations
 
 import os
+import tempfile
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
@@ -52,11 +53,19 @@ def run_on_dask(
         ) from exc
 
     cluster = None
+    scratch = None
     if address == "local":
         n = local_workers or min(os.cpu_count() or 1, 4)
         n = max(1, min(n, len(tasks)))
+        # A private scratch directory: the default one is shared by every Dask user
+        # of the machine.
+        scratch = tempfile.TemporaryDirectory(prefix="bcm-dask-")
         cluster = LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            local_directory=scratch.name,
         )
         client = Client(cluster)
     else:
@@ -77,3 +86,5 @@ def run_on_dask(
         client.close()
         if cluster is not None:
             cluster.close()
+        if scratch is not None:
+            scratch.cleanup()
