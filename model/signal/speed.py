@@ -8,6 +8,18 @@ the local noise floor within ``+/- search_fraction`` of nominal is taken.
 The comb score is the sum of ``ln R`` (R = power over local floor, clipped at
 1) so that consistent harmonics beat a single strong line that happens to sit
 in range (a mains line is one line, not a comb at the shaft rate).
+
+Standing above the noise floor is not enough where the spectrum is full of
+other lines (fault-frequency harmonics, contact-resonance lines: a record
+without unbalance has no shaft line at all, yet some comb in range always hits
+lines). A comb must also stand out from the spectrum's own line population:
+each harmonic's rank among the bins of the searched span gives
+``u_h`` (uniform when the comb's positions are no more special than any other
+bins), Fisher's ``-2 sum ln u_h ~ chi2(2H)``, corrected (Bonferroni) for the
+distinct comb positions searched, must reach ``ROBUST_P`` - the same level as
+the robustness check of the fault evidence (``model.signal.evidence``).
+Otherwise the nominal speed is returned, flagged. Candidates within a decade
+of the best are ambiguous; the one nearest nominal is taken.
 """
 
 from __future__ import annotations
@@ -16,10 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.ndimage as ndi
+import scipy.stats as sstats
 
 from model.errors import ParameterError
 from model.signal._filterbank import RecordSpectrum, record_spectrum
 from model.signal._validate import positive, signal_1d
+from model.signal.evidence import ROBUST_P
 
 # Harmonics of the shaft rate used.
 N_SHAFT_HARMONICS = 4
@@ -29,6 +43,9 @@ N_SHAFT_HARMONICS = 4
 MIN_LINE_RATIO = 10.0
 # Bins of the moving median used for the floor (odd).
 _FLOOR_BINS = 61
+# Candidates within this many decades of the best p-value are ambiguous; the
+# one nearest nominal is taken (a likelihood ratio of 10, as MARGIN_DECADES).
+_AMBIGUITY_DECADES = 1.0
 
 
 @dataclass(frozen=True)
@@ -84,9 +101,12 @@ def refine_speed(
 
     Notes
     -----
-    ``f = argmax_f sum_h ln max(R(h f), 1)``; accepted when ``R(f) >= 10``, at
-    least one more harmonic has ``R >= 10`` and the mean of ``ln R`` over the
-    comb is >= ln 10 / 2. The uncertainty is the
+    Candidates ``f`` on a grid of ``fs / (H n)``: accepted when ``R(f) >= 10``,
+    at least one more harmonic has ``R >= 10``, the mean of ``ln R`` over the
+    comb is >= ln 10 / 2 and the comb's line-population p-value (module
+    docstring) is <= ``ROBUST_P``. Of the accepted, those within a decade of
+    the best p-value are ambiguous and the one nearest ``nominal_hz`` is kept
+    (among equal scores ``sum_h ln max(R(h f), 1)`` too). The uncertainty is the
     frequency resolution ``fs/n`` divided by ``sqrt(12) * h_max`` (the highest
     harmonic found constrains f most).
     """
@@ -110,7 +130,7 @@ def refine_from_spectrum(
     f_nom = nominal_hz
     res = raw.resolution_hz
     unc_nominal = search_fraction * f_nom / np.sqrt(3.0)
-    fallback = SpeedEstimate(f_nom, unc_nominal, f_nom, False, 0)
+    fallback = SpeedEstimate(f_nom, float(unc_nominal), f_nom, False, 0)
     if f_nom * (1 - search_fraction) < 8 * res:
         return fallback
     f_top = N_SHAFT_HARMONICS * f_nom * (1 + search_fraction)
@@ -124,17 +144,79 @@ def refine_from_spectrum(
     step = res / N_SHAFT_HARMONICS
     grid = np.arange(f_nom * (1 - search_fraction), f_nom * (1 + search_fraction), step)
     h = np.arange(1, N_SHAFT_HARMONICS + 1)
-    idx = np.clip(np.rint(grid[:, None] * h[None, :] / res).astype(int), 0, ratio.size - 1)
+    idx = np.clip(np.rint(grid[:, None] * h[None, :] / res).astype(int), 0, ratio.size - 2)
     # A line between two bins: the larger neighbour (Hann main lobe spans both).
-    r = np.maximum(ratio[idx], ratio[np.minimum(idx + 1, ratio.size - 1)])
+    r = np.maximum(ratio[idx], ratio[idx + 1])
     log_r = np.log(np.maximum(r, 1.0))
-    score = log_r.sum(axis=1)
-    best = int(np.argmax(score))
-    found = log_r[best] >= np.log(MIN_LINE_RATIO)
-    # The 1x line and at least one more harmonic: a lone line in range is not
-    # a shaft comb (mains, a structural mode, a fault line's neighbour).
-    if not found[0] or found.sum() < 2 or log_r[best].mean() < 0.5 * np.log(MIN_LINE_RATIO):
+    found = log_r >= np.log(MIN_LINE_RATIO)
+    # Against the noise floor: the 1x line and at least one more harmonic (a
+    # lone line in range is not a shaft comb: mains, a structural mode, a fault
+    # line's neighbour), and the comb on average.
+    floor_ok = (
+        found[:, 0]
+        & (found.sum(axis=1) >= 2)
+        & (log_r.mean(axis=1) >= 0.5 * np.log(MIN_LINE_RATIO))
+    )
+    n_grid = max(2.0 * search_fraction * f_nom * N_SHAFT_HARMONICS / res, 1.0)
+    log10_p = _line_population_log10_p(ratio, idx, r, f_nom, search_fraction, res) + np.log10(
+        n_grid
+    )
+    ok = floor_ok & (log10_p <= np.log10(ROBUST_P))
+    if not ok.any():
         return fallback
-    h_max = int(h[found].max())
+    # Ambiguity (a second comb within a decade of the best, not its neighbour
+    # on the grid): the candidate nearest the nominal speed.
+    best_p = float(log10_p[ok].min())
+    close = ok & (log10_p <= best_p + _AMBIGUITY_DECADES)
+    cand = np.flatnonzero(close)
+    score = log_r.sum(axis=1)
+    # Group contiguous grid points (one comb seen at neighbouring positions),
+    # keep each group's best score, then the group nearest nominal.
+    # Within a group, positions of equal score (the bins do not tell them
+    # apart) are ambiguous too: the one nearest nominal again.
+    groups = np.split(cand, np.flatnonzero(np.diff(cand) > N_SHAFT_HARMONICS) + 1)
+    heads = [_nearest(g[score[g] >= score[g].max() - 1e-9], grid, f_nom) for g in groups]
+    best = _nearest(np.array(heads), grid, f_nom)
+    h_max = int(h[found[best]].max())
     unc = res / (np.sqrt(12.0) * h_max)
-    return SpeedEstimate(float(grid[best]), float(unc), f_nom, True, int(found.sum()))
+    return SpeedEstimate(float(grid[best]), float(unc), f_nom, True, int(found[best].sum()))
+
+
+def _line_population_log10_p(
+    ratio: np.ndarray,
+    idx: np.ndarray,
+    r: np.ndarray,
+    f_nom: float,
+    search_fraction: float,
+    res: float,
+) -> np.ndarray:
+    """log10 Fisher p-value of each candidate comb against the spectrum's own lines.
+
+    ``u_h`` is the share of the span's bins (``(1 - s) f_nom`` to
+    ``H (1 + s) f_nom``, the candidate's own bins excluded) at least as strong
+    as harmonic h; ``-2 sum ln u_h ~ chi2(2H)`` when the comb's positions are
+    no more special than any other bins. Shape (n_grid,), not yet corrected
+    for the search.
+    """
+    lo = max(int(f_nom * (1 - search_fraction) / res), 1)
+    hi = min(int(np.ceil(N_SHAFT_HARMONICS * f_nom * (1 + search_fraction) / res)) + 2, ratio.size)
+    span = np.sort(ratio[lo:hi])
+    n_span = span.size
+    # Bins at least as strong as each harmonic, over the whole span.
+    n_ge = n_span - np.searchsorted(span, r, side="left")
+    # Minus the candidate's own bins (the two bins of each line and one either side).
+    own_idx = idx[:, :, None] + np.arange(-1, 3)[None, None, :]
+    own_idx = own_idx.reshape(idx.shape[0], -1)
+    own_in = (own_idx >= lo) & (own_idx < hi)
+    own_r = np.where(own_in, ratio[np.clip(own_idx, 0, ratio.size - 1)], -np.inf)
+    n_own_ge = (own_r[:, None, :] >= r[:, :, None]).sum(axis=2)
+    n_other = max(n_span - own_idx.shape[1], 1)
+    u = (1.0 + np.maximum(n_ge - n_own_ge, 0)) / (1.0 + n_other)
+    fisher = -2.0 * np.log(u).sum(axis=1)
+    log_sf = sstats.chi2.logsf(fisher, 2 * N_SHAFT_HARMONICS)
+    return log_sf / np.log(10.0)
+
+
+def _nearest(cand: np.ndarray, grid: np.ndarray, f_nom: float) -> int:
+    """The index among ``cand`` whose grid speed is nearest ``f_nom``."""
+    return int(cand[np.argmin(np.abs(grid[cand] - f_nom))])

@@ -72,7 +72,6 @@ def test_race_accuracy_target(outcomes) -> None:
     assert np.mean([label == v for label, v in race]) >= 0.95
 
 
-@pytest.mark.xfail(strict=True, reason="12k_FE_OR007at12_0_302 (no visible BPFO) is called inner")
 def test_no_outer_inner_confusion(outcomes) -> None:
     swapped = [f for f, label, v in outcomes if {label, v} == {"outer", "inner"}]
     assert swapped == []
