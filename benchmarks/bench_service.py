@@ -22,6 +22,7 @@ import os
 import sys
 import threading
 import time
+from collections import Counter
 from pathlib import Path
 
 import httpx
@@ -102,9 +103,9 @@ def measure_throughput(
 
 async def _get_latencies(
     url: str, key: str, ids: list[str], *, concurrency: int, total: int
-) -> tuple[list[float], int]:
+) -> tuple[list[float], Counter[str]]:
     latencies: list[float] = []
-    errors = 0
+    errors: Counter[str] = Counter()
     queue: asyncio.Queue[str] = asyncio.Queue()
     for i in range(total):
         queue.put_nowait(ids[i % len(ids)])
@@ -114,19 +115,18 @@ async def _get_latencies(
     ) as client:
 
         async def worker() -> None:
-            nonlocal errors
             while not queue.empty():
                 record_id = queue.get_nowait()
                 started = time.monotonic()
                 try:
                     answer = await client.get(f"/v1/records/{record_id}/diagnosis")
-                    ok = answer.status_code == 200
-                except httpx.HTTPError:
-                    ok = False
-                if ok:
+                except httpx.HTTPError as exc:
+                    errors[type(exc).__name__] += 1
+                    continue
+                if answer.status_code == 200:
                     latencies.append(time.monotonic() - started)
                 else:
-                    errors += 1
+                    errors[str(answer.status_code)] += 1
 
         await asyncio.gather(*(worker() for _ in range(concurrency)))
     return latencies, errors
@@ -171,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
         get_wall = time.monotonic() - started
         p50, p99 = _percentile(latencies, 50), _percentile(latencies, 99)
         print(
-            f"GET diagnosis, 100 concurrent: {len(latencies)} ok, {get_errors} errors; "
+            f"GET diagnosis, 100 concurrent: {len(latencies)} ok, errors {dict(get_errors)}; "
             f"p50 {p50 * 1e3:.0f} ms, p99 {p99 * 1e3:.0f} ms, "
             f"{len(latencies) / get_wall:.0f} req/s"
         )
@@ -196,8 +196,8 @@ def main(argv: list[str] | None = None) -> int:
         f"{rate / THROUGHPUT_TARGET:.2f})"
     )
     print(
-        f"{_verdict(get_errors == 0)} GET diagnosis at 100 concurrent: p50 {p50 * 1e3:.0f} ms, "
-        f"p99 {p99 * 1e3:.0f} ms, {get_errors} errors"
+        f"{_verdict(not get_errors)} GET diagnosis at 100 concurrent: p50 {p50 * 1e3:.0f} ms, "
+        f"p99 {p99 * 1e3:.0f} ms, {sum(get_errors.values())} errors"
     )
     print(
         f"{_verdict(peak_mb <= MEMORY_TARGET_MB and answer.status_code == 201)} peak server "
