@@ -91,6 +91,7 @@ def diagnose(
     rpm: float,
     load_n: float | None = None,
     model_matching: bool = True,
+    signature_store: Any = None,
 ) -> Diagnosis:
     """Diagnose one accelerometer record of a rolling-element bearing.
 
@@ -109,6 +110,9 @@ def diagnose(
         Radial load, N, > 0; unknown when None (signatures marginalise over it).
     model_matching : bool
         Use the simulated signature library (match scores, size).
+    signature_store : SignatureStore, optional
+        Persistent store behind the in-memory signature cache (the service keeps
+        libraries in SQL so they survive restarts); see ``model.diagnosis.signatures``.
 
     Returns
     -------
@@ -151,7 +155,7 @@ def diagnose(
     n_searches = len(specs) * len(scans)
     sig = {f: _significance(ev, n_searches) for f, ev in evidence.items()}
     scan = scans["whitened"]
-    matches = _match(evidence, geometry, fr, load_n) if model_matching else None
+    matches = _match(evidence, geometry, fr, load_n, signature_store) if model_matching else None
     verdict, conf = _decide(sig, matches, notes)
     n_revs = x.size / fs * fr
     if verdict == "healthy" and n_revs < MIN_REVOLUTIONS_HEALTHY:
@@ -215,12 +219,16 @@ def _decide(sig: dict[str, float], matches: Any, notes: list[str]) -> tuple[str,
 
 
 def _match(
-    evidence: dict[str, FamilyEvidence], geometry: Any, fr: float, load_n: float | None
+    evidence: dict[str, FamilyEvidence],
+    geometry: Any,
+    fr: float,
+    load_n: float | None,
+    store: Any,
 ) -> Any:
     from model.diagnosis.match import score_signatures
     from model.diagnosis.signatures import build_signature_library
 
-    library = build_signature_library(geometry, shaft_speed_hz=fr, load_n=load_n)
+    library = build_signature_library(geometry, shaft_speed_hz=fr, load_n=load_n, store=store)
     return score_signatures(evidence, library)
 
 

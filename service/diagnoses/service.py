@@ -9,16 +9,13 @@ from __future__ import annotations
 import uuid
 from dataclasses import dataclass
 from datetime import datetime
-from typing import Any
 
 import numpy as np
 from sqlalchemy.orm import Session
 
 from model.diagnosis import ALGORITHM_VERSION, diagnose
 from model.diagnosis import Diagnosis as ModelDiagnosis
-from model.diagnosis.signatures import build_signature_library
 from model.errors import ModelError, ParameterError
-from model.signal.speed import refine_speed
 from service.assets import repository as assets_repository
 from service.assets.service import get_point
 from service.bearings.service import geometry_for
@@ -70,8 +67,6 @@ def run_diagnosis(
     load = _load_of(session, record, load_n)
     store = SignatureLibraryStore(session, algorithm_version=ALGORITHM_VERSION)
     try:
-        if model_matching:
-            _warm_signature_library(samples, record, geometry, load.load_n, store)
         result = diagnose(
             samples,
             fs_hz=record.fs_hz,
@@ -79,6 +74,7 @@ def run_diagnosis(
             rpm=record.rpm,
             load_n=load.load_n,
             model_matching=model_matching,
+            signature_store=store,
         )
     except ParameterError as exc:
         raise Unprocessable(f"the record cannot be diagnosed: {exc}") from exc
@@ -113,23 +109,6 @@ def _load_of(session: Session, record: Record, load_n: float | None) -> _Load:
         if point is not None and point.load_n:
             return _Load(float(point.load_n), "point")
     return _Load(None, "unknown")
-
-
-def _warm_signature_library(
-    samples: np.ndarray,
-    record: Record,
-    geometry: Any,
-    load_n: float | None,
-    store: SignatureLibraryStore,
-) -> None:
-    # ``diagnose`` builds the library at the refined speed through the in-memory LRU;
-    # building it here first, at the same refined speed, with the SQL store behind it,
-    # makes that call a cache hit and keeps the library across restarts and replicas.
-    speed = refine_speed(samples, fs_hz=record.fs_hz, nominal_hz=record.rpm / 60.0)
-    # (concurrent requests for one library wait for the first build: see signatures.py)
-    build_signature_library(
-        geometry, shaft_speed_hz=speed.shaft_speed_hz, load_n=load_n, store=store
-    )
 
 
 def _row(record: Record, result: ModelDiagnosis, parameters: DiagnosisParameters) -> Diagnosis:
