@@ -9,7 +9,7 @@ PORT   ?= 8000
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q --upgrade pip setuptools
 
 # Stamps make a second `make run` fast and quiet: pip only runs when pyproject.toml changed.
 $(VENV)/.installed: pyproject.toml | $(BIN)/python

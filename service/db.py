@@ -32,6 +32,13 @@ def _sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:
     cursor.close()
 
 
+# Sync routes and their dependencies run on AnyIO's 40-thread pool and each holds a
+# connection for its whole request: a smaller pool deadlocks under 100 concurrent
+# requests (threads wait for connections held by requests waiting for a thread).
+POOL_SIZE = 48
+POOL_OVERFLOW = 16
+
+
 def make_engine(url: str) -> Engine:
     """Create an engine for ``url``; SQLite files get their directory and pragmas."""
     parsed = make_url(url)
@@ -39,10 +46,15 @@ def make_engine(url: str) -> Engine:
         database = parsed.database or ""
         if database and database != ":memory:":
             Path(database).parent.mkdir(parents=True, exist_ok=True)
-        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
+        engine = create_engine(
+            url,
+            connect_args={"check_same_thread": False, "timeout": 30},
+            pool_size=POOL_SIZE,
+            max_overflow=POOL_OVERFLOW,
+        )
         event.listen(engine, "connect", _sqlite_pragmas)
         return engine
-    return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20)
+    return create_engine(url, pool_pre_ping=True, pool_size=POOL_SIZE, max_overflow=POOL_OVERFLOW)
 
 
 @lru_cache(maxsize=8)

@@ -21,23 +21,25 @@ class SimulationRequest(BaseModel):
         max_length=200,
         description="Catalogue bearing name, or the name or id of one of your bearings.",
     )
-    rpm: float = Field(gt=0, le=1e5, description="Shaft speed, rev/min.")
-    load_n: float = Field(gt=0, le=1e7, description="Radial load along the sensor axis, N.")
+    rpm: float = Field(ge=1, le=1e5, description="Shaft speed, rev/min (1 to 100,000).")
+    load_n: float = Field(
+        ge=0.1, le=1e7, description="Radial load along the sensor axis, N (0.1 N to 10 MN)."
+    )
     defect: Literal["outer", "inner", "ball", "none"] = Field(
         description="Where the localized defect is, or none for a healthy bearing."
     )
     size_mm: float | None = Field(
-        default=None, gt=0, le=20, description="Defect length along the rolling direction, mm."
+        default=None, ge=0.001, le=20, description="Defect length along the rolling direction, mm."
     )
-    depth_mm: float = Field(default=0.3, gt=0, le=5, description="Defect depth, mm.")
+    depth_mm: float = Field(default=0.3, ge=0.0001, le=5, description="Defect depth, mm.")
     position_deg: float = Field(
         default=0.0, ge=-360, le=360, description="Defect angle at t = 0, deg (0: under the load)."
     )
     duration_s: float = Field(
-        default=1.0, gt=0, description="Record length, s (at most the server's limit)."
+        default=1.0, ge=0.01, description="Record length, s (at most the server's limit)."
     )
     fs_hz: float = Field(
-        default=20_000.0, gt=0, description="Output sampling rate, Hz (at most the limit)."
+        default=20_000.0, ge=100, description="Output sampling rate, Hz (at most the limit)."
     )
     store: bool = Field(
         default=False, description="Also store the simulated acceleration as a record."

@@ -149,12 +149,8 @@ class Outcome:
 
 _OUTCOMES: dict[int, Outcome] = {}
 
-# 5xx already reported to their owner: /work/bugs/simulations-zero-division.md
-KNOWN_5XX = (
-    ("POST /v1/simulations", "ZeroDivisionError"),
-    ("POST /v1/simulations", "OverflowError"),
-)
-_SIMULATION_BUG = "subnormal rpm / fs_hz -> 500 (see /work/bugs/simulations-zero-division.md)"
+# 5xx of known, not yet fixed bugs, each pinned by its own strict-xfail test (none now)
+KNOWN_5XX: tuple[tuple[str, str], ...] = ()
 
 
 def _run(api: Api, total_cases: int) -> Outcome:
@@ -247,7 +243,6 @@ def test_schemathesis_5000_cases_find_no_schema_violation(api: Api) -> None:
     assert _run(api, LONG_CASES).schema_violations() == []
 
 
-@pytest.mark.xfail(strict=True, reason=_SIMULATION_BUG)
 @pytest.mark.parametrize("field", ["rpm", "fs_hz"])
 def test_a_subnormal_simulation_parameter_is_4xx(api: Api, field: str) -> None:
     body = {
