@@ -136,21 +136,13 @@ class Outcome:
         return sum(self.counts.values())
 
     def server_errors(self) -> list[str]:
-        """Every 5xx but those of a known bug (pinned by its own strict-xfail test below)."""
-        return [
-            f"{n} x {k}"
-            for k, n in self.failures.items()
-            if k[1] >= 500 and not any(k[0] == op and k[2].startswith(e) for op, e in KNOWN_5XX)
-        ]
+        return [f"{n} x {k}" for k, n in self.failures.items() if k[1] >= 500]
 
     def schema_violations(self) -> list[str]:
         return [f"{n} x {k}" for k, n in self.failures.items() if k[1] < 500]
 
 
 _OUTCOMES: dict[int, Outcome] = {}
-
-# 5xx of known, not yet fixed bugs, each pinned by its own strict-xfail test (none now)
-KNOWN_5XX: tuple[tuple[str, str], ...] = ()
 
 
 def _run(api: Api, total_cases: int) -> Outcome:
