@@ -12,7 +12,7 @@ from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.orm import Session, aliased
 
 from service.orm.diagnoses import Diagnosis, SignatureLibraryEntry
-from service.records.repository import Position
+from service.records.repository import Position, keyset_page
 
 
 @dataclass(frozen=True)
@@ -91,25 +91,13 @@ def list_diagnoses(
     newest_first: bool = True,
 ) -> list[Diagnosis]:
     """One page ordered by ``(measured_at, id)``, strictly after ``after``."""
-    query = _filtered(org_id, filters)
-    if newest_first:
-        if after is not None:
-            query = query.where(
-                or_(
-                    Diagnosis.measured_at < after.measured_at,
-                    and_(Diagnosis.measured_at == after.measured_at, Diagnosis.id < after.id),
-                )
-            )
-        query = query.order_by(Diagnosis.measured_at.desc(), Diagnosis.id.desc())
-    else:
-        if after is not None:
-            query = query.where(
-                or_(
-                    Diagnosis.measured_at > after.measured_at,
-                    and_(Diagnosis.measured_at == after.measured_at, Diagnosis.id > after.id),
-                )
-            )
-        query = query.order_by(Diagnosis.measured_at.asc(), Diagnosis.id.asc())
+    query = keyset_page(
+        _filtered(org_id, filters),
+        Diagnosis.measured_at,
+        Diagnosis.id,
+        after,
+        newest_first=newest_first,
+    )
     return list(session.scalars(query.limit(limit)))
 
 

@@ -7,6 +7,7 @@ import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime
+from typing import Any
 
 from sqlalchemy import Select, and_, or_, select
 from sqlalchemy.orm import Session, aliased
@@ -32,6 +33,35 @@ class Position:
 
     measured_at: datetime
     id: uuid.UUID
+
+
+def keyset_page(
+    query: Select[Any],
+    measured_at: Any,
+    id_: Any,
+    after: Position | None,
+    *,
+    newest_first: bool = True,
+) -> Select[Any]:
+    """Order ``query`` by ``(measured_at, id)`` and keep the rows strictly after ``after``.
+
+    Keyset (not offset) paging: a page never repeats or skips rows inserted meanwhile.
+    """
+    if after is not None:
+        if newest_first:
+            beyond = or_(
+                measured_at < after.measured_at,
+                and_(measured_at == after.measured_at, id_ < after.id),
+            )
+        else:
+            beyond = or_(
+                measured_at > after.measured_at,
+                and_(measured_at == after.measured_at, id_ > after.id),
+            )
+        query = query.where(beyond)
+    if newest_first:
+        return query.order_by(measured_at.desc(), id_.desc())
+    return query.order_by(measured_at.asc(), id_.asc())
 
 
 def add_record(session: Session, record: Record) -> Record:
@@ -109,12 +139,5 @@ def list_records(
             )
             .exists()
         )
-    if after is not None:
-        query = query.where(
-            or_(
-                Record.measured_at < after.measured_at,
-                and_(Record.measured_at == after.measured_at, Record.id < after.id),
-            )
-        )
-    query = query.order_by(Record.measured_at.desc(), Record.id.desc()).limit(limit)
+    query = keyset_page(query, Record.measured_at, Record.id, after).limit(limit)
     return list(session.scalars(query))
