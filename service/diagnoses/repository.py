@@ -7,12 +7,12 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import ColumnElement, Select, and_, exists, func, or_, select
+from sqlalchemy import Select, func, select
 from sqlalchemy.dialects import postgresql, sqlite
-from sqlalchemy.orm import Session, aliased
+from sqlalchemy.orm import Session
 
 from service.orm.diagnoses import Diagnosis, SignatureLibraryEntry
-from service.records.repository import Position, keyset_page
+from service.records.repository import Position, is_latest_diagnosis, keyset_page
 
 
 @dataclass(frozen=True)
@@ -46,20 +46,6 @@ def latest_for_record(
     ).first()
 
 
-def _is_latest() -> ColumnElement[bool]:
-    # no later diagnosis of the same record (ties in created_at broken by id, as records do)
-    newer = aliased(Diagnosis)
-    return ~exists(
-        select(newer.id).where(
-            newer.record_id == Diagnosis.record_id,
-            or_(
-                newer.created_at > Diagnosis.created_at,
-                and_(newer.created_at == Diagnosis.created_at, newer.id > Diagnosis.id),
-            ),
-        )
-    )
-
-
 def _filtered(org_id: uuid.UUID, filters: DiagnosisFilters) -> Select[tuple[Diagnosis]]:
     query = select(Diagnosis).where(Diagnosis.organization_id == org_id)
     if filters.verdict is not None:
@@ -77,7 +63,7 @@ def _filtered(org_id: uuid.UUID, filters: DiagnosisFilters) -> Select[tuple[Diag
     if filters.min_confidence is not None:
         query = query.where(Diagnosis.confidence >= filters.min_confidence)
     if filters.latest_only:
-        query = query.where(_is_latest())
+        query = query.where(is_latest_diagnosis())
     return query
 
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import Select, and_, or_, select
+from sqlalchemy import ColumnElement, Select, and_, exists, or_, select
 from sqlalchemy.orm import Session, aliased
 
 from service.orm.diagnoses import Diagnosis
@@ -82,17 +82,21 @@ def get_by_idempotency_key(session: Session, org_id: uuid.UUID, key: str) -> Rec
     ).one_or_none()
 
 
-def _latest_diagnosis_ids() -> Select[tuple[uuid.UUID]]:
-    # the diagnoses no later diagnosis of the same record supersedes
+def is_latest_diagnosis() -> ColumnElement[bool]:
+    """True for a diagnosis no later diagnosis of the same record supersedes.
+
+    Ties in ``created_at`` are broken by id, as the record listings do.
+    """
     newer = aliased(Diagnosis)
-    later = select(newer.id).where(
-        newer.record_id == Diagnosis.record_id,
-        or_(
-            newer.created_at > Diagnosis.created_at,
-            and_(newer.created_at == Diagnosis.created_at, newer.id > Diagnosis.id),
-        ),
+    return ~exists(
+        select(newer.id).where(
+            newer.record_id == Diagnosis.record_id,
+            or_(
+                newer.created_at > Diagnosis.created_at,
+                and_(newer.created_at == Diagnosis.created_at, newer.id > Diagnosis.id),
+            ),
+        )
     )
-    return select(Diagnosis.id).where(~later.exists())
 
 
 def latest_diagnoses(
@@ -105,7 +109,7 @@ def latest_diagnoses(
         select(Diagnosis).where(
             Diagnosis.organization_id == org_id,
             Diagnosis.record_id.in_(record_ids),
-            Diagnosis.id.in_(_latest_diagnosis_ids()),
+            is_latest_diagnosis(),
         )
     )
     return {row.record_id: row for row in rows}
@@ -135,7 +139,7 @@ def list_records(
             .where(
                 Diagnosis.record_id == Record.id,
                 Diagnosis.verdict == filters.verdict,
-                Diagnosis.id.in_(_latest_diagnosis_ids()),
+                is_latest_diagnosis(),
             )
             .exists()
         )
