@@ -69,10 +69,18 @@ MARGIN_DECADES = 1.0
 _BELOW = 1e-6
 # Match-score ratio that lets model matching settle a contradictory case.
 MATCH_RATIO = 2.0
-# Harmonics per comb (the first few, Randall & Antoni 2011); inner and ball
-# add +/- 1 sideband at each. The combs reach about 17 f_r, within a 750 Hz
-# band of a 12 kHz record at 1800 rpm.
-N_HARMONICS_OUTER = 3
+# Harmonics per comb. The unmodulated outer-race comb takes up to 6 (the
+# harmonics the signature library predicts, ``signatures.N_HARMONICS``) where
+# the band reaches them: its impacts are nearly periodic, so its energy spreads
+# over many harmonics, and on simulated impulse trains 15-19 dB below the noise
+# 6 harmonics detect several times more records than 3 with no false alarm on
+# noise with shaft and carrier lines. The inner and ball combs keep the first
+# three (Randall & Antoni 2011) with +/- 1 sideband each: beyond the third
+# harmonic their terms cover the spectrum at f_r or FTF spacing, and a comb
+# that dense matches any line pattern. Every band holds the first three
+# harmonics of each comb (``bandselect.BAND_HARMONICS``): about 17 f_r, within
+# a 750 Hz band of a 12 kHz record at 1800 rpm.
+N_HARMONICS_OUTER = 6
 N_HARMONICS_MODULATED = 3
 # Relative slip search range widens by the speed uncertainty, up to the top of
 # the slip range seen in practice (~5 %, Patil et al. 2010); wider, the combs

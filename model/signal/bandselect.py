@@ -41,6 +41,10 @@ from model.signal.kurtogram import DEFAULT_MAX_LEVEL, Kurtogram, kurtosis_of_pow
 MIN_SEGMENT_REVOLUTIONS = 8.0
 MAX_SEGMENT_REVOLUTIONS = 64.0
 _SEGMENTS_PER_RECORD = 4.0
+# A band is built when its SES reaches the first BAND_HARMONICS harmonics of
+# every comb (with their sidebands); in wider bands a comb takes as many of its
+# ``n_harmonics`` as the band reaches.
+BAND_HARMONICS = 3
 
 
 @dataclass(frozen=True)
@@ -53,11 +57,10 @@ class FamilySpec:
     n_harmonics: int = 3
     n_sidebands: int = 0
 
-    def reach_hz(self, slip_tolerance: float) -> float:
-        """Highest cyclic frequency the comb touches, Hz."""
-        return self.n_harmonics * self.fault_hz * (1 + slip_tolerance) + (
-            self.n_sidebands * self.modulation_hz
-        )
+    def reach_hz(self, slip_tolerance: float, n_harmonics: int | None = None) -> float:
+        """Highest cyclic frequency the comb (or its first ``n_harmonics``) touches, Hz."""
+        k = self.n_harmonics if n_harmonics is None else min(n_harmonics, self.n_harmonics)
+        return k * self.fault_hz * (1 + slip_tolerance) + self.n_sidebands * self.modulation_hz
 
 
 @dataclass(frozen=True)
@@ -124,8 +127,9 @@ def select_bands(
 
     Notes
     -----
-    Bands narrower than the widest comb's reach (plus half the noise-floor
-    window) are not built: the SES of a band only reaches its width.
+    Bands narrower than the reach of the widest comb's first ``BAND_HARMONICS``
+    harmonics (plus half the noise-floor window) are not built: the SES of a
+    band only reaches its width. Wider bands give a comb more of its harmonics.
     """
     fs = positive("fs_hz", fs_hz)
     x = signal_1d("samples", samples, min_length=256)
@@ -157,8 +161,10 @@ def scan_spectrum(
     fs = spec.fs_hz
     fr = shaft_speed_hz
     seg_s = segment_length_s(spec.n_samples / fs, fr)
-    reach = max(s.reach_hz(slip_tolerance) for s in families)
-    need = reach + (_FLOOR_BINS // 2 + 2) / seg_s
+    floor_hz = (_FLOOR_BINS // 2 + 2) / seg_s
+    reach = max(s.reach_hz(slip_tolerance, BAND_HARMONICS) for s in families)
+    reach_all = max(s.reach_hz(slip_tolerance) for s in families)
+    need = reach + floor_hz
     if need > fs / 2:
         raise ParameterError(f"fs_hz = {fs:g} is too low for fault combs reaching {need:.1f} Hz")
     bands = list(tree_bands(fs, min_bandwidth_hz=need, max_level=max_level))
@@ -166,13 +172,19 @@ def scan_spectrum(
     logp = np.zeros((len(bands), len(families)))
     best: dict[str, CombFit] = {}
     for i, (_lv, lo, hi) in enumerate(bands):
-        env = band_envelope(spec, (lo, hi), max_cyclic_hz=need)
+        # The SES of a band reaches its width: the combs take what fits.
+        reach_band = min(reach_all, max(hi - lo - floor_hz, reach))
+        env = band_envelope(spec, (lo, hi), max_cyclic_hz=reach_band + floor_hz)
         sq = env.envelope.real**2 + env.envelope.imag**2
         kurt[i] = kurtosis_of_power(sq)
         ses = ses_of_power(
-            sq, fs_hz=env.fs_hz, band_hz=env.band_hz, segment_s=seg_s, max_frequency_hz=need
+            sq,
+            fs_hz=env.fs_hz,
+            band_hz=env.band_hz,
+            segment_s=seg_s,
+            max_frequency_hz=reach_band + floor_hz,
         )
-        nses = normalise_ses(ses, max_frequency_hz=reach)
+        nses = normalise_ses(ses, max_frequency_hz=reach_band)
         for j, fam in enumerate(families):
             fit = _comb(
                 nses,

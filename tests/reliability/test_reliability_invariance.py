@@ -68,18 +68,6 @@ def _baseline(name: str) -> str:
     return _verdict(samples, fs_hz, rpm, bearing)
 
 
-_SHIFT_BUG = (
-    "the healthy 48k_normal_0_97 record is called no_call for a window starting 0.75 s "
-    "later (healthy at 0 s): see /work/bugs/diagnosis-window-shift.md"
-)
-_SHIFTED_RECORDS = [
-    pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=_SHIFT_BUG))
-    if name.startswith("48k_normal")
-    else name
-    for name in RECORDS
-]
-
-
 def _require(name: str) -> str:
     if not (CWRU / name).is_file():
         pytest.skip(f"CWRU record {name} not found under {CWRU}")
@@ -88,11 +76,6 @@ def _require(name: str) -> str:
 
 @pytest.fixture(params=RECORDS)
 def record_name(request: pytest.FixtureRequest) -> str:
-    return _require(str(request.param))
-
-
-@pytest.fixture(params=_SHIFTED_RECORDS)
-def shifted_record_name(request: pytest.FixtureRequest) -> str:
     return _require(str(request.param))
 
 
@@ -117,10 +100,10 @@ def test_verdict_is_invariant_to_scaling(record_name: str, scale: float) -> None
 @_fast
 @example(share=0.25)
 @given(share=_shares)
-def test_verdict_is_invariant_to_a_shift_in_time(shifted_record_name: str, share: float) -> None:
-    _, fs_hz, rpm, bearing = _record(shifted_record_name)
-    shifted = _window(shifted_record_name, share)
-    assert _verdict(shifted, fs_hz, rpm, bearing) == _baseline(shifted_record_name)
+def test_verdict_is_invariant_to_a_shift_in_time(record_name: str, share: float) -> None:
+    _, fs_hz, rpm, bearing = _record(record_name)
+    shifted = _window(record_name, share)
+    assert _verdict(shifted, fs_hz, rpm, bearing) == _baseline(record_name)
 
 
 @pytest.mark.slow
@@ -134,8 +117,8 @@ def test_verdict_is_invariant_to_a_shift_in_time(shifted_record_name: str, share
 @example(scale=1.0, share=0.25, offset=0.0)
 @given(scale=_scales, share=_shares, offset=st.floats(min_value=-1e3, max_value=1e3))
 def test_verdict_is_invariant_to_scale_shift_and_dc_offset(
-    shifted_record_name: str, scale: float, share: float, offset: float
+    record_name: str, scale: float, share: float, offset: float
 ) -> None:
-    _, fs_hz, rpm, bearing = _record(shifted_record_name)
-    changed = _window(shifted_record_name, share) * scale + offset * scale
-    assert _verdict(changed, fs_hz, rpm, bearing) == _baseline(shifted_record_name)
+    _, fs_hz, rpm, bearing = _record(record_name)
+    changed = _window(record_name, share) * scale + offset * scale
+    assert _verdict(changed, fs_hz, rpm, bearing) == _baseline(record_name)
