@@ -35,6 +35,32 @@ def run_in_pool(tasks: Sequence[RecordTask], *, workers: int) -> Iterator[Record
                 yield error_result(futures[future], f"worker failed: {type(exc).__name__}: {exc}")
 
 
+# A loaded machine can take longer than Dask's defaults to spawn worker processes
+# (each imports numpy, scipy and numba): allow more time, and try a second start
+# before giving up.
+_DASK_STARTUP_TIMEOUT = "120s"
+_DASK_START_ATTEMPTS = 2
+
+
+def _start_local_cluster(local_cluster: type, n_workers: int, directory: str) -> object:
+    import dask
+
+    last: Exception | None = None
+    for _ in range(_DASK_START_ATTEMPTS):
+        try:
+            with dask.config.set({"distributed.comm.timeouts.connect": _DASK_STARTUP_TIMEOUT}):
+                return local_cluster(
+                    n_workers=n_workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    local_directory=directory,
+                )
+        except Exception as exc:  # "Cluster closed without starting up", a timeout
+            last = exc
+    raise RuntimeError(f"the local Dask cluster did not start: {last}") from last
+
+
 def run_on_dask(
     tasks: Sequence[RecordTask], *, address: str, local_workers: int | None = None
 ) -> Iterator[RecordResult]:
@@ -60,13 +86,7 @@ def run_on_dask(
         # A private scratch directory: the default one is shared by every Dask user
         # of the machine.
         scratch = tempfile.TemporaryDirectory(prefix="bcm-dask-")
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            local_directory=scratch.name,
-        )
+        cluster = _start_local_cluster(LocalCluster, n, scratch.name)
         client = Client(cluster)
     else:
         client = Client(address)
