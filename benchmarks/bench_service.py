@@ -151,7 +151,10 @@ def main(argv: list[str] | None = None) -> int:
             warm = [_record(np.random.default_rng(99), fs_hz=12_000, duration_s=10.0)] * 3
             for body in warm:
                 assert _post(client, key, body, 12_000).status_code == 201
-            print(f"warm-up: 3 uploads in {time.monotonic() - started:.1f} s")
+            print(
+                f"warm-up: 3 uploads in {time.monotonic() - started:.1f} s; server RSS "
+                f"{server.rss_bytes() / MIB:.0f} MiB"
+            )
 
         stored, errors, elapsed, ids, post_lat = measure_throughput(
             server, key, seconds=args.seconds, threads=args.threads
@@ -161,7 +164,8 @@ def main(argv: list[str] | None = None) -> int:
             f"ingest + diagnose: {stored} records of 10 s at 12 kHz in {elapsed:.1f} s "
             f"= {rate:.1f} records/s ({args.threads} clients), {errors} errors; POST "
             f"p50 {_percentile(post_lat, 50) * 1e3:.0f} ms, "
-            f"p99 {_percentile(post_lat, 99) * 1e3:.0f} ms"
+            f"p99 {_percentile(post_lat, 99) * 1e3:.0f} ms; server RSS "
+            f"{server.rss_bytes() / MIB:.0f} MiB"
         )
 
         started = time.monotonic()

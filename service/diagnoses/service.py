@@ -51,13 +51,17 @@ def run_diagnosis(
     settings: Settings,
     load_n: float | None = None,
     model_matching: bool = True,
+    samples: np.ndarray | None = None,
 ) -> Diagnosis:
     """Diagnose ``record`` from its stored samples and add the result as a new row.
 
     The load is ``load_n`` when given, else the record's, else its point's default, else
-    unknown (the signature library then spans several loads).
+    unknown (the signature library then spans several loads). ``samples``: the record's
+    samples already in memory (the ingest path has just stored them), so the blob is not
+    read back as a second copy.
     """
-    samples = read_samples(settings, record)
+    if samples is None:
+        samples = read_samples(settings, record)
     geometry = geometry_for(
         session,
         record.organization_id,

@@ -250,14 +250,16 @@ def with_diagnosis(
     )
 
 
-def _diagnose(session: Session, record: Record, settings: Settings) -> RecordWithDiagnosis:
+def _diagnose(
+    session: Session, record: Record, samples: np.ndarray, settings: Settings
+) -> RecordWithDiagnosis:
     """Run the diagnosis of a committed record; its failure leaves the record stored."""
     from service.diagnoses.service import run_diagnosis
 
     if not settings.diagnose_on_ingest:
         return with_diagnosis(record, None)
     try:
-        row = run_diagnosis(session, record, settings=settings, load_n=None)
+        row = run_diagnosis(session, record, settings=settings, load_n=None, samples=samples)
         session.flush()
     except Exception:
         logger.exception("diagnosis of record %s failed; the record is stored", record.id)
@@ -381,7 +383,8 @@ def ingest_record(
             raise
         # a concurrent request with the same key won the race
         return _replay(session, existing, fingerprint, idempotency_key)  # type: ignore[arg-type]
-    return Ingested(record=_diagnose(session, record, settings), replayed=False)
+    # the decoded samples are exactly what the blob holds: diagnose them, not a re-read
+    return Ingested(record=_diagnose(session, record, decoded.samples, settings), replayed=False)
 
 
 def get_record(session: Session, org_id: uuid.UUID, record_id: uuid.UUID) -> Record:

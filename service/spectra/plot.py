@@ -4,9 +4,6 @@ from __future__ import annotations
 
 import io
 
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-
 from service.spectra.compute import FAMILY_KEYS, SpectrumView
 
 # One colour per cursor family (matplotlib's tab10, colour-blind friendly order).
@@ -15,6 +12,10 @@ _COLOURS = {"bpfo": "tab:red", "bpfi": "tab:blue", "bsf": "tab:green", "ftf": "t
 
 def render_png(view: SpectrumView, *, title: str) -> bytes:
     """The spectrum as a PNG image (no pyplot: a Figure per call is thread-safe)."""
+    # imported here: matplotlib costs ~40 MiB of RSS, and only this route needs it
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     figure = Figure(figsize=(10, 4.5), dpi=100)
     FigureCanvasAgg(figure)
     axes = figure.add_subplot(1, 1, 1)

@@ -40,6 +40,25 @@ class _HashingWriter:
         return int(self._raw.write(data))
 
 
+# Slices written (and hashed) at a time: views of the array, never copies of it.
+_WRITE_CHUNK_BYTES = 1 << 20
+
+
+def _write_npy(writer: _HashingWriter, samples: np.ndarray) -> None:
+    """``samples`` as a ``.npy`` file, byte for byte what ``np.save`` writes.
+
+    ``np.lib.format.write_array`` copies the data in 16 MiB chunks when the target is
+    not a plain file (here: the hashing writer); slices of the array's own buffer do not.
+    """
+    array = np.ascontiguousarray(samples)
+    if array.dtype.hasobject:
+        raise ValueError("object arrays cannot be stored as samples")
+    np.lib.format.write_array_header_1_0(writer, np.lib.format.header_data_from_array_1_0(array))  # type: ignore[arg-type]
+    data = memoryview(array.reshape(-1)).cast("B")
+    for start in range(0, len(data), _WRITE_CHUNK_BYTES):
+        writer.write(data[start : start + _WRITE_CHUNK_BYTES])
+
+
 def _fsync_dir(path: Path) -> None:
     fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
     try:
@@ -77,7 +96,7 @@ class BlobStore:
         try:
             with os.fdopen(fd, "wb") as raw:
                 writer = _HashingWriter(raw)
-                np.lib.format.write_array(writer, np.ascontiguousarray(samples), allow_pickle=False)  # type: ignore[arg-type]
+                _write_npy(writer, samples)
                 raw.flush()
                 os.fsync(raw.fileno())
             os.replace(tmp, final)

@@ -29,6 +29,25 @@ def test_outer_race_record_posted_is_diagnosed_outer_with_a_size(client, auth) -
     assert latest.json() == diagnosis
 
 
+def test_ingest_diagnoses_the_decoded_samples_without_reading_the_blob_back(
+    client, auth, monkeypatch
+) -> None:
+    from service.storage import BlobStore
+
+    def no_read(*args, **kwargs):  # type: ignore[no-untyped-def]
+        raise AssertionError("the ingest path read the blob back")
+
+    monkeypatch.setattr(BlobStore, "read_samples", no_read)
+    record = post_record(client, auth, "outer")
+    assert record["diagnosis"]["verdict"] == "outer"
+    monkeypatch.undo()
+    # a re-run reads the stored samples and finds the same
+    rerun = client.post(f"/v1/records/{record['id']}/diagnoses", json={}, headers=auth)
+    assert rerun.status_code == 201, rerun.text
+    assert rerun.json()["verdict"] == "outer"
+    assert rerun.json()["confidence"] == record["diagnosis"]["confidence"]
+
+
 def test_inner_and_healthy_records_get_their_verdicts(client, auth) -> None:
     assert post_record(client, auth, "inner")["diagnosis"]["verdict"] == "inner"
     healthy = post_record(client, auth, "healthy")["diagnosis"]

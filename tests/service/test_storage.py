@@ -20,6 +20,20 @@ def test_written_blob_round_trips_with_its_hash(tmp_path) -> None:
     assert [p.name for p in store.path(blob.key).parent.iterdir()] == ["rec.npy"]
 
 
+def test_blob_is_byte_for_byte_what_np_save_writes(tmp_path) -> None:
+    import hashlib
+    import io
+
+    store = BlobStore(tmp_path)
+    # larger than one write slice, so the slicing is exercised
+    for x in (np.random.default_rng(1).standard_normal(300_000), np.arange(7.0)):
+        blob = store.write_samples("org/ab/rec.npy", x)
+        expected = io.BytesIO()
+        np.save(expected, x, allow_pickle=False)
+        assert store.path(blob.key).read_bytes() == expected.getvalue()
+        assert blob.sha256 == hashlib.sha256(expected.getvalue()).hexdigest()
+
+
 def test_rejects_a_key_that_leaves_the_store(tmp_path) -> None:
     with pytest.raises(ValueError, match="leaves the store"):
         BlobStore(tmp_path / "blobs").path("../../etc/passwd")
