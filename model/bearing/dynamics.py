@@ -29,11 +29,12 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+import threading
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
-import numba
 import numpy as np
 import numpy.typing as npt
 
@@ -223,7 +224,6 @@ def equations_of_motion(time_s: float, state: FloatArray, params: DynamicsParame
     return np.array([vx, (params.load_n - c * vx - fx) / m, vy, (-c * vy - fy) / m])
 
 
-@numba.njit(cache=True, inline="always")
 def _frame(t, p, mode):
     # Cage orientation and the defect phase of ball 0 at time t.
     cage = p[5] * t + p[6]
@@ -231,7 +231,6 @@ def _frame(t, p, mode):
     return math.cos(cage), math.sin(cage), (p[7] * t + p[8]) % period
 
 
-@numba.njit(cache=True, inline="always")
 def _advance(frame, cos_half, sin_half, dpsi, period):
     # The frame half a step later, by rotation instead of cos/sin; the kernel recomputes
     # it exactly once per output sample, so rounding cannot accumulate.
@@ -244,7 +243,6 @@ def _advance(frame, cos_half, sin_half, dpsi, period):
     return c0 * cos_half - s0 * sin_half, s0 * cos_half + c0 * sin_half, psi
 
 
-@numba.njit(cache=True, inline="always")
 def _acceleration(x, vx, y, vy, c0, s0, psi0, p, mode, offsets, cos_off, sin_off):
     mass, damping, load, k, clearance = p[0], p[1], p[2], p[3], p[4]
     width, depth = p[9], p[10]
@@ -276,7 +274,6 @@ def _acceleration(x, vx, y, vy, c0, s0, psi0, p, mode, offsets, cos_off, sin_off
     return (load - damping * vx - fx) / mass, (-damping * vy - fy) / mass
 
 
-@numba.njit(cache=True, inline="always")
 def _slope(x, vx, y, vy, kx, kvx, ky, kvy, a, frame, ctx):
     # The state slope at (x, vx, y, vy) + a * k, for the inner RK4 stages.
     xs, vxs, ys, vys = x + a * kx, vx + a * kvx, y + a * ky, vy + a * kvy
@@ -286,9 +283,6 @@ def _slope(x, vx, y, vy, kx, kvx, ky, kvy, a, frame, ctx):
     return vxs, axs, vys, ays
 
 
-# nogil lets threads run parallel sets; numba's own parallel=True would double the
-# compile time (~20 s of CPU instead of ~9 s) for the same speed-up.
-@numba.njit(cache=True, nogil=True)
 def _integrate_kernel(cases, params, modes, n_balls, state0, dt, n_sub, n_skip, out):
     n_out = out.shape[2]
     for case in cases:
@@ -334,6 +328,37 @@ def _integrate_kernel(cases, params, modes, n_balls, state0, dt, n_sub, n_skip, 
             step += 1
             _, ax, _, ay = _slope(x, vx, y, vy, 0.0, 0.0, 0.0, 0.0, 0.0, end, ctx)
             start = end
+
+
+# nogil lets threads run parallel sets; numba's own parallel=True would double the
+# compile time (~20 s of CPU instead of ~9 s) for the same speed-up. Callees first: the
+# kernel must find them compiled when it is.
+_JIT_OPTIONS: dict[str, dict[str, Any]] = {
+    "_frame": {"cache": True, "inline": "always"},
+    "_advance": {"cache": True, "inline": "always"},
+    "_acceleration": {"cache": True, "inline": "always"},
+    "_slope": {"cache": True, "inline": "always"},
+    "_integrate_kernel": {"cache": True, "nogil": True},
+}
+_JIT_LOCK = threading.Lock()
+
+
+def _compiled_kernel() -> Callable[..., None]:
+    """The numba kernel, compiled (or loaded from numba's cache) on first use.
+
+    numba is imported here, not at module import: it costs ~65 MiB of memory, which a
+    process that never simulates (one that reads signature libraries from a store)
+    need not pay.
+    """
+    with _JIT_LOCK:
+        module = globals()
+        if not hasattr(module["_integrate_kernel"], "py_func"):
+            import numba
+
+            for name, options in _JIT_OPTIONS.items():
+                module[name] = numba.njit(**options)(module[name])
+        kernel: Callable[..., None] = module["_integrate_kernel"]
+        return kernel
 
 
 def integrate_batch(
@@ -409,11 +434,12 @@ def integrate_batch(
     # Interleaved shares balance sets of different cost (speeds) across threads.
     shares = [np.arange(i, n, workers, dtype=np.int64) for i in range(workers)]
     args = (rows, modes, n_balls, state0, dt, n_sub, n_skip, out)
+    kernel = _compiled_kernel()
     if workers == 1:
-        _integrate_kernel(shares[0], *args)
+        kernel(shares[0], *args)
     else:
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            for future in [pool.submit(_integrate_kernel, share, *args) for share in shares]:
+            for future in [pool.submit(kernel, share, *args) for share in shares]:
                 future.result()
     if not np.all(np.isfinite(out)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(out), axis=(1, 2)))[0])
