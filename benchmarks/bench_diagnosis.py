@@ -11,9 +11,10 @@ noise) on the 6205, at 12 kHz and at 48 kHz:
 * cold: the signature library is cleared first, so the call simulates it;
 * evidence only (``model_matching=False``) for comparison.
 
-The machine's load average is printed: wall times are only meaningful when
-nothing else runs; the process CPU time is printed too (closer to the idle
-machine's wall time under load, since the engine is single-threaded).
+The machine's load average is printed before and after: wall times are only
+meaningful when nothing else runs; the process CPU time is printed too for
+every figure (closer to the idle machine's wall time under load, since the
+engine is single-threaded).
 """
 
 from __future__ import annotations
@@ -81,9 +82,12 @@ def _peak_mib(x: np.ndarray, fs_hz: float) -> float:
     return peak / 2**20
 
 
+def _load() -> float:
+    return os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+
+
 def main() -> int:
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"cpus={os.cpu_count()} load_avg_1min={load:.1f}")
+    print(f"cpus={os.cpu_count()} load_avg_1min={_load():.1f}")
     matching_ok = True
     try:
         from model.diagnosis.signatures import clear_signature_cache
@@ -95,23 +99,25 @@ def main() -> int:
         if clear_signature_cache is not None:
             clear_signature_cache()
         try:
-            t_cold, _, _ = _time(x, fs_hz, model_matching=True, n_runs=1)
+            t_cold, c_cold, _ = _time(x, fs_hz, model_matching=True, n_runs=1)
         except Exception as exc:  # the simulator may be unavailable
             print(f"fs={fs_hz:.0f} Hz: model matching failed ({exc!r}); evidence only")
             matching_ok = False
-            t_cold = float("nan")
+            t_cold = c_cold = float("nan")
         t_warm, c_warm, d = _time(x, fs_hz, model_matching=matching_ok, n_runs=N_RUNS)
-        t_ev, _, _ = _time(x, fs_hz, model_matching=False, n_runs=N_RUNS)
+        t_ev, c_ev, _ = _time(x, fs_hz, model_matching=False, n_runs=N_RUNS)
         peak = _peak_mib(x, fs_hz) if matching_ok else float("nan")
         verdict = getattr(d, "verdict", "?")
         print(
             f"fs={fs_hz:.0f} Hz, 10 s: warm {t_warm:.3f} s wall / {c_warm:.3f} s CPU "
             f"(median of {N_RUNS}), "
-            f"cold signatures {t_cold:.2f} s, evidence only {t_ev:.3f} s, "
+            f"cold signatures {t_cold:.2f} s / {c_cold:.2f} s CPU, "
+            f"evidence only {t_ev:.3f} s / {c_ev:.3f} s CPU, "
             f"peak memory {peak:.1f} MiB, verdict {verdict}"
         )
         status = "PASS" if t_warm <= target else "FAIL"
         print(f"{status}: diagnose {fs_hz / 1000:.0f} kHz warm {t_warm:.3f} s <= {target} s")
+    print(f"load_avg_1min={_load():.1f} at the end")
     return 0
 
 

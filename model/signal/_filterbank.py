@@ -3,7 +3,9 @@
 A band is cut out of one real FFT of the whole record and brought to base band
 by an inverse FFT of just its bins, twice oversampled so that the squared
 envelope (whose spectrum reaches the band width) is not aliased. One forward FFT
-serves every band of the kurtogram tree, which is what keeps the tree fast.
+serves every band of the kurtogram tree, which is what keeps the tree fast;
+``band_envelopes`` also runs the inverse FFTs of a level's bands in one batched
+call (pocketfft transforms several rows at once; the numbers are the same).
 The filter is circular: the wrap-around between the record's end and start acts
 like a transient at both edges, so callers discard ``edge_samples`` at each end.
 """
@@ -11,6 +13,7 @@ like a transient at both edges, so callers discard ``edge_samples`` at each end.
 from __future__ import annotations
 
 import functools
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +24,9 @@ import scipy.fft as sfft
 _TAPER_FRACTION = 0.1
 # Edge guard, in units of the filter's time constant 1 / bandwidth.
 _EDGE_TIME_CONSTANTS = 8.0
+# Envelope samples per batched inverse FFT (4 MiB of complex128): batching pays
+# for the many short bands of a deep level, and bounds the memory held.
+_BATCH_ELEMENTS = 2**18
 
 
 @dataclass(frozen=True)
@@ -50,7 +56,10 @@ def record_spectrum(samples: np.ndarray, fs_hz: float) -> RecordSpectrum:
     """FFT of the mean-removed record at a fast length (zero padded)."""
     n = samples.shape[-1]
     n_fft = sfft.next_fast_len(n, real=True)
-    bins = sfft.rfft(samples - samples.mean(), n=n_fft)
+    buf = np.empty(n_fft)
+    np.subtract(samples, samples.mean(), out=buf[:n])
+    buf[n:] = 0.0
+    bins = sfft.rfft(buf, overwrite_x=True)
     return RecordSpectrum(bins=bins, n_fft=n_fft, n_samples=n, fs_hz=fs_hz)
 
 
@@ -62,39 +71,99 @@ def band_envelope(
     The squared envelope is free of aliasing below ``max_cyclic_hz`` (default:
     the band width, i.e. everywhere): the rate is band width + that reach.
     """
+    return next(band_envelopes(spec, (band_hz,), max_cyclic_hz=max_cyclic_hz))
+
+
+def band_envelopes(
+    spec: RecordSpectrum,
+    bands_hz: Sequence[tuple[float, float]],
+    *,
+    max_cyclic_hz: float | Sequence[float | None] | None = None,
+) -> Iterator[BandEnvelope]:
+    """``band_envelope`` of each band in turn (the same numbers), batched.
+
+    ``max_cyclic_hz`` is one value for all bands or one per band. Consecutive
+    bands of one envelope length (a level of the kurtogram tree) share one
+    inverse FFT call, which runs several transforms at once; at most
+    ``_BATCH_ELEMENTS`` samples are held per call.
+    """
+    if max_cyclic_hz is None or isinstance(max_cyclic_hz, (int, float, np.number)):
+        reaches: Sequence[float | None] = [max_cyclic_hz] * len(bands_hz)
+    else:
+        reaches = max_cyclic_hz
+    cuts = [_band_cut(spec, band, reach) for band, reach in zip(bands_hz, reaches, strict=True)]
+    start = 0
+    while start < len(cuts):
+        n_out = cuts[start].n_out
+        rows = max(_BATCH_ELEMENTS // n_out, 1)
+        stop = start + 1
+        while stop < len(cuts) and stop - start < rows and cuts[stop].n_out == n_out:
+            stop += 1
+        yield from _envelopes(spec, cuts[start:stop])
+        start = stop
+
+
+@dataclass(frozen=True)
+class _BandCut:
+    """Where one band sits in the record's FFT and in its envelope buffer."""
+
+    i_lo: int
+    n_band: int
+    n_out: int
+    edge: int
+    n_keep: int
+    fs_env_hz: float
+
+
+def _band_cut(
+    spec: RecordSpectrum, band_hz: tuple[float, float], max_cyclic_hz: float | None
+) -> _BandCut:
     lo, hi = band_hz
     df = spec.resolution_hz
     i_lo = max(int(np.ceil(lo / df)), 1)
     i_hi = min(int(np.floor(hi / df)), spec.bins.size - 1)
     n_band = max(i_hi - i_lo + 1, 2)
-    i_hi = i_lo + n_band - 1
-    sel = spec.bins[i_lo : i_hi + 1] * _taper(n_band)
     n_reach = n_band if max_cyclic_hz is None else min(int(np.ceil(max_cyclic_hz / df)) + 1, n_band)
     n_out = sfft.next_fast_len(n_band + n_reach)
-    buf = np.zeros(n_out, dtype=np.complex128)
-    # Band centre at zero frequency: positive half first, negative half wrapped.
-    half = n_band // 2
-    buf[: n_band - half] = sel[half:]
-    buf[n_out - half :] = sel[:half]
-    # 2/N for the analytic signal of a real record, times n_out for ifft's 1/n_out.
-    env = sfft.ifft(buf) * (2.0 * n_out / spec.n_fft)
     fs_env = n_out * df
     # Only the span that holds the record, not the zero padding.
     n_keep = round(spec.n_samples * fs_env / spec.fs_hz)
     edge = int(np.ceil(_EDGE_TIME_CONSTANTS * fs_env / max(hi - lo, df)))
     if n_keep - 2 * edge < 16:
         edge = max((n_keep - 16) // 2, 0)
-    return BandEnvelope(
-        envelope=env[edge : n_keep - edge], fs_hz=fs_env, band_hz=(i_lo * df, i_hi * df)
-    )
+    return _BandCut(i_lo, n_band, n_out, edge, n_keep, fs_env)
+
+
+def _envelopes(spec: RecordSpectrum, cuts: Sequence[_BandCut]) -> Iterator[BandEnvelope]:
+    """Envelopes of bands of one length ``n_out``, one batched inverse FFT."""
+    n_out = cuts[0].n_out
+    df = spec.resolution_hz
+    buf = np.empty((len(cuts), n_out), dtype=np.complex128)
+    for row, cut in zip(buf, cuts, strict=True):
+        # 2/N for the analytic signal of a real record, in the taper: the inverse
+        # FFT then runs unscaled ("forward" norm) and in place.
+        w = _taper(cut.n_band, 2.0 / spec.n_fft)
+        # Band centre at zero frequency: positive half first, negative half wrapped.
+        i_lo, n_band, half = cut.i_lo, cut.n_band, cut.n_band // 2
+        np.multiply(spec.bins[i_lo + half : i_lo + n_band], w[half:], out=row[: n_band - half])
+        np.multiply(spec.bins[i_lo : i_lo + half], w[:half], out=row[n_out - half :])
+        row[n_band - half : n_out - half] = 0.0
+    env = sfft.ifft(buf, axis=-1, norm="forward", overwrite_x=True)
+    for row, cut in zip(env, cuts, strict=True):
+        yield BandEnvelope(
+            envelope=row[cut.edge : cut.n_keep - cut.edge],
+            fs_hz=cut.fs_env_hz,
+            band_hz=(cut.i_lo * df, (cut.i_lo + cut.n_band - 1) * df),
+        )
 
 
 @functools.lru_cache(maxsize=64)
-def _taper(n: int) -> np.ndarray:
+def _taper(n: int, scale: float) -> np.ndarray:
+    """Raised-cosine edges over ``_TAPER_FRACTION`` of ``n`` bins, times ``scale``."""
     n_taper = int(n * _TAPER_FRACTION)
-    w = np.ones(n)
+    w = np.full(n, scale)
     if n_taper > 0:
-        ramp = 0.5 - 0.5 * np.cos(np.pi * (np.arange(n_taper) + 0.5) / n_taper)
+        ramp = (0.5 - 0.5 * np.cos(np.pi * (np.arange(n_taper) + 0.5) / n_taper)) * scale
         w[:n_taper] = ramp
         w[n - n_taper :] = ramp[::-1]
     w.setflags(write=False)
@@ -108,7 +177,16 @@ def whitened_spectrum(raw: RecordSpectrum) -> RecordSpectrum:
     the zero padding, without the two extra FFTs.
     """
     mag = np.abs(raw.bins)
-    floor = 1e-12 * max(float(np.median(mag)), np.finfo(float).tiny)
-    bins = raw.bins / np.maximum(mag, floor) * np.sqrt(raw.n_fft)
+    tiny = np.finfo(float).tiny
+    # The floor, a share of the median, is at most that share of the largest
+    # magnitude: when no bin but the (zeroed) DC one is below the latter, the
+    # floor cannot act and the median is not needed.
+    if mag.size > 1 and mag[1:].min() >= 1e-12 * max(float(mag.max()), tiny):
+        mag[0] = 1.0
+    else:
+        np.maximum(mag, 1e-12 * max(float(np.median(mag)), tiny), out=mag)
+    # One real gain per bin, sqrt(N) / |X|, then one complex pass.
+    gain = np.divide(np.sqrt(raw.n_fft), mag, out=mag)
+    bins = raw.bins * gain
     bins[0] = 0.0
     return RecordSpectrum(bins=bins, n_fft=raw.n_fft, n_samples=raw.n_samples, fs_hz=raw.fs_hz)

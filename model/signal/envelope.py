@@ -167,12 +167,22 @@ def ses_of_power(
     hop = max(nper // 2, 1)
     # The record mean, not each segment's: the Hann window keeps what is left
     # of a segment's own mean in bins 0-1, which the evidence never uses.
-    segs = np.lib.stride_tricks.sliding_window_view(sq - sq.mean(), nper)[::hop]
-    n_seg = segs.shape[0]
-    w = _hann(nper)
+    centred = sq - sq.mean()
+    n_seg = (n - nper) // hop + 1
+    segs = np.lib.stride_tricks.as_strided(
+        centred,
+        shape=(n_seg, nper),
+        strides=(hop * centred.strides[0], centred.strides[0]),
+        writeable=False,
+    )
+    w, power_scale = _hann_power(nper)
     nfft = nper
-    spec = sfft.rfft(segs * w, n=nfft, axis=-1)
-    power = (spec.real**2 + spec.imag**2).mean(axis=0) * (2.0 / w.sum() ** 2)
+    spec = sfft.rfft(segs * w, axis=-1)
+    # |X|^2 summed over segments, in place on the FFT's own output.
+    parts = spec.view(np.float64)
+    np.multiply(parts, parts, out=parts)
+    summed = parts.sum(axis=0)
+    power = (summed[0::2] + summed[1::2]) * (power_scale / n_seg)
     freq = np.arange(power.size) * (fs_hz / nfft)
     dof = 2.0 * n_seg / (1.0 + 2.0 * _HANN_OVERLAP_CORR**2) if n_seg > 1 else 2.0
     return AveragedSES(frequency_hz=freq, power=power, dof=dof, band_hz=band_hz)
@@ -189,9 +199,13 @@ _RESAMPLE_EDGE = 32
 def _resample_low(sq: np.ndarray, fs_hz: float, fs_new_hz: float) -> tuple[np.ndarray, float]:
     n = sq.size
     n_fft = sfft.next_fast_len(n, real=True)
-    spec = sfft.rfft(sq - sq.mean(), n=n_fft)
+    buf = np.empty(n_fft)
+    np.subtract(sq, sq.mean(), out=buf[:n])
+    buf[n:] = 0.0
+    spec = sfft.rfft(buf, overwrite_x=True)
     m = sfft.next_fast_len(int(np.ceil(n_fft * fs_new_hz / fs_hz)), real=True)
-    low = sfft.irfft(spec[: m // 2 + 1], n=m) * (m / n_fft)
+    low = sfft.irfft(spec[: m // 2 + 1], n=m, overwrite_x=True)
+    low *= m / n_fft
     fs_low = fs_hz * m / n_fft
     # The truncated spectrum rings at the circular seam between the record's
     # end and start: drop that stretch at both ends.
@@ -201,7 +215,8 @@ def _resample_low(sq: np.ndarray, fs_hz: float, fs_new_hz: float) -> tuple[np.nd
 
 
 @functools.lru_cache(maxsize=64)
-def _hann(n: int) -> np.ndarray:
+def _hann_power(n: int) -> tuple[np.ndarray, float]:
+    """Hann window of ``n`` and its one-sided power scaling ``2 / (sum w)^2``."""
     w = np.hanning(n)
     w.setflags(write=False)
-    return w
+    return w, 2.0 / w.sum() ** 2

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from model.errors import ParameterError
-from model.signal._filterbank import BandEnvelope, band_envelope, record_spectrum
+from model.signal._filterbank import BandEnvelope, band_envelopes, record_spectrum
 from model.signal._validate import positive, signal_1d
 
 # Segments over which the kurtosis is taken as a median (single-burst guard).
@@ -96,7 +96,8 @@ def kurtosis_of_power(p: np.ndarray) -> float:
     n_seg = N_SEGMENTS if p.size >= 32 * N_SEGMENTS else 1
     segs = p[: p.size - p.size % n_seg].reshape(n_seg, -1)
     m2 = segs.mean(axis=1)
-    m4 = (segs**2).mean(axis=1)
+    # sum of squares without the squared copy
+    m4 = np.einsum("ij,ij->i", segs, segs) / segs.shape[1]
     with np.errstate(invalid="ignore", divide="ignore"):
         k = np.where(m2 > 0, m4 / np.maximum(m2, np.finfo(float).tiny) ** 2 - 2.0, 0.0)
     return float(np.median(k))
@@ -149,9 +150,11 @@ def fast_kurtogram(
         else positive("min_bandwidth_hz", min_bandwidth_hz)
     )
     spec = record_spectrum(x, fs)
+    bands = list(tree_bands(fs, min_bandwidth_hz=b_min, max_level=int(max_level)))
+    envelopes = band_envelopes(spec, [(lo, hi) for _lv, lo, hi in bands])
     rows = [
-        (lv, lo, hi, envelope_kurtosis(band_envelope(spec, (lo, hi))))
-        for lv, lo, hi in tree_bands(fs, min_bandwidth_hz=b_min, max_level=int(max_level))
+        (lv, lo, hi, envelope_kurtosis(env))
+        for (lv, lo, hi), env in zip(bands, envelopes, strict=True)
     ]
     if not rows:
         raise ParameterError(

@@ -1,0 +1,67 @@
+"""The shared band extraction: batched envelopes and the whitened spectrum."""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.fft as sfft
+
+from model.signal._filterbank import (
+    band_envelope,
+    band_envelopes,
+    record_spectrum,
+    whitened_spectrum,
+)
+from model.signal.kurtogram import tree_bands
+from model.signal.whitening import cepstral_prewhiten
+
+FS = 12_000.0
+
+
+def test_batched_envelopes_equal_one_band_at_a_time(rng: np.random.Generator) -> None:
+    # An awkward length (zero padding) and the bands of a tree, whose levels batch.
+    spec = record_spectrum(rng.standard_normal(24_011), FS)
+    bands = [(lo, hi) for _lv, lo, hi in tree_bands(FS, min_bandwidth_hz=400.0)]
+    reach = [min(300.0 + 10.0 * i, hi - lo) for i, (lo, hi) in enumerate(bands)]
+    batched = list(band_envelopes(spec, bands, max_cyclic_hz=reach))
+    assert len(batched) == len(bands)
+    for band, r, env in zip(bands, reach, batched, strict=True):
+        one = band_envelope(spec, band, max_cyclic_hz=r)
+        assert env.fs_hz == one.fs_hz
+        assert env.band_hz == one.band_hz
+        np.testing.assert_array_equal(env.envelope, one.envelope)
+
+
+def test_band_envelope_of_a_tone_is_its_analytic_amplitude() -> None:
+    n = 12_000
+    t = np.arange(n) / FS
+    x = 0.7 * np.cos(2 * np.pi * 2_000.0 * t)
+    env = band_envelope(record_spectrum(x, FS), (1_500.0, 2_500.0))
+    np.testing.assert_allclose(np.abs(env.envelope), 0.7, rtol=1e-9)
+
+
+def test_whitened_spectrum_is_unit_magnitude_times_sqrt_n(rng: np.random.Generator) -> None:
+    x = rng.standard_normal(4_096)  # a fast length: no zero padding
+    raw = record_spectrum(x, FS)
+    white = whitened_spectrum(raw)
+    assert white.bins[0] == 0.0
+    np.testing.assert_allclose(np.abs(white.bins[1:]), np.sqrt(raw.n_fft), rtol=1e-12)
+    # The spectrum of the record whitened in the time domain, up to its scale.
+    ref = record_spectrum(cepstral_prewhiten(x), FS).bins[1:]
+    ref = ref * (np.sqrt(raw.n_fft) / np.abs(ref).mean())
+    np.testing.assert_allclose(white.bins[1:], ref, rtol=0, atol=1e-9 * np.sqrt(raw.n_fft))
+
+
+def test_whitened_spectrum_floors_bins_far_below_the_median(
+    rng: np.random.Generator,
+) -> None:
+    n_fft = sfft.next_fast_len(4_096, real=True)
+    bins = rng.standard_normal(n_fft // 2 + 1) + 1j * rng.standard_normal(n_fft // 2 + 1)
+    bins[100:110] = 0.0  # the round trip leaves them ~1e-16, far below 1e-12 of the median
+    raw = record_spectrum(sfft.irfft(bins, n=n_fft), FS)
+    white = whitened_spectrum(raw)
+    mag = np.abs(raw.bins)
+    floor = 1e-12 * np.median(mag)
+    expected = raw.bins / np.maximum(mag, floor) * np.sqrt(raw.n_fft)
+    np.testing.assert_allclose(white.bins[1:], expected[1:], rtol=1e-12, atol=0)
+    # Held down by the floor instead of raised to sqrt(N) like the others.
+    assert np.all(np.abs(white.bins[100:110]) < 1e-2 * np.sqrt(raw.n_fft))
