@@ -51,6 +51,15 @@ class BandEnvelope:
     fs_hz: float
     band_hz: tuple[float, float]
 
+    def power(self) -> np.ndarray:
+        """Squared envelope ``|c|^2 = re^2 + im^2``, shape (n,).
+
+        Squared on the interleaved float view: contiguous passes, several times
+        faster than ``c.real**2 + c.imag**2`` on long bands, the same numbers.
+        """
+        parts = np.square(self.envelope.view(np.float64))
+        return parts[0::2] + parts[1::2]
+
 
 def record_spectrum(samples: np.ndarray, fs_hz: float) -> RecordSpectrum:
     """FFT of the mean-removed record at a fast length (zero padded)."""

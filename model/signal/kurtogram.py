@@ -88,7 +88,7 @@ def tree_bands(
 
 def envelope_kurtosis(env: BandEnvelope) -> float:
     """Segment-median kurtosis of a complex envelope: ``E|c|^4 / (E|c|^2)^2 - 2``."""
-    return kurtosis_of_power(np.abs(env.envelope) ** 2)
+    return kurtosis_of_power(env.power())
 
 
 def kurtosis_of_power(p: np.ndarray) -> float:

@@ -31,6 +31,12 @@ def test_batched_envelopes_equal_one_band_at_a_time(rng: np.random.Generator) ->
         np.testing.assert_array_equal(env.envelope, one.envelope)
 
 
+def test_envelope_power_is_re2_plus_im2(rng: np.random.Generator) -> None:
+    env = band_envelope(record_spectrum(rng.standard_normal(6_000), FS), (1_000.0, 2_000.0))
+    c = env.envelope
+    np.testing.assert_array_equal(env.power(), c.real**2 + c.imag**2)
+
+
 def test_band_envelope_of_a_tone_is_its_analytic_amplitude() -> None:
     n = 12_000
     t = np.arange(n) / FS
