@@ -27,6 +27,10 @@ _EDGE_TIME_CONSTANTS = 8.0
 # Envelope samples per batched inverse FFT (4 MiB of complex128): batching pays
 # for the many short bands of a deep level, and bounds the memory held.
 _BATCH_ELEMENTS = 2**18
+# Threads for a batch's transforms (pocketfft splits the rows among them, the
+# numbers do not change): two halve the wall time of a deep level on a 2-core
+# machine; more would only crowd a service that diagnoses records in parallel.
+_FFT_WORKERS = 2
 
 
 @dataclass(frozen=True)
@@ -157,7 +161,9 @@ def _envelopes(spec: RecordSpectrum, cuts: Sequence[_BandCut]) -> Iterator[BandE
         np.multiply(spec.bins[i_lo + half : i_lo + n_band], w[half:], out=row[: n_band - half])
         np.multiply(spec.bins[i_lo : i_lo + half], w[:half], out=row[n_out - half :])
         row[n_band - half : n_out - half] = 0.0
-    env = sfft.ifft(buf, axis=-1, norm="forward", overwrite_x=True)
+    env = sfft.ifft(
+        buf, axis=-1, norm="forward", overwrite_x=True, workers=min(len(cuts), _FFT_WORKERS)
+    )
     for row, cut in zip(env, cuts, strict=True):
         yield BandEnvelope(
             envelope=row[cut.edge : cut.n_keep - cut.edge],
