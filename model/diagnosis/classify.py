@@ -43,6 +43,7 @@ synthetic records only (not calibrated on real data).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -50,9 +51,9 @@ import numpy as np
 from model.bearing import fault_frequencies
 from model.diagnosis.result import ALGORITHM_VERSION, Diagnosis, EvidenceLine
 from model.errors import ParameterError
-from model.signal._filterbank import record_spectrum, whitened_spectrum
+from model.signal._filterbank import RecordSpectrum, whitened_spectrum
 from model.signal._validate import positive, signal_1d
-from model.signal.bandselect import BandScan, FamilySpec, scan_spectrum
+from model.signal.bandselect import BandScan, FamilySpec, record_blocks, scan_spectrum
 from model.signal.evidence import (
     DEFAULT_SLIP_TOLERANCE,
     FALSE_ALARM_PROBABILITY,
@@ -89,6 +90,11 @@ MAX_TOLERANCE = 0.05
 # Fewer shaft revolutions than this cannot support a healthy verdict: the SES
 # averages (8 revolutions each at least) would be too few to trust the floor.
 MIN_REVOLUTIONS_HEALTHY = 20.0
+# Longer records are analysed in equal blocks of at most this many samples
+# (10.9 s at 48 kHz, 43.7 s at 12 kHz), the envelope spectra of the blocks
+# averaged: the memory a diagnosis holds stays that of one block (~60 MiB),
+# whatever the record's length, and nothing of the record is left out.
+MAX_BLOCK_SAMPLES = 2**19
 
 
 def diagnose(
@@ -138,7 +144,16 @@ def diagnose(
         raise ParameterError(f"model_matching must be a bool, got {model_matching!r}")
 
     notes: list[str] = []
-    raw = record_spectrum(x, fs)
+    n_blocks, raws = record_blocks(
+        x, fs_hz=fs, shaft_speed_hz=nominal_hz, max_samples=MAX_BLOCK_SAMPLES
+    )
+    raw = next(raws)
+    if n_blocks > 1:
+        notes.append(
+            f"long record analysed in {n_blocks} blocks of {raw.n_samples / fs:.1f} s, "
+            "their envelope spectra averaged"
+        )
+    # The first block's spectrum resolves the shaft lines well enough (>= 5 s).
     speed = refine_from_spectrum(raw, nominal_hz=nominal_hz)
     if not speed.refined:
         notes.append("no shaft-rate line found: nominal speed used")
@@ -155,7 +170,11 @@ def diagnose(
     # raw view raised false alarms on healthy records).
     scans = {
         "whitened": scan_spectrum(
-            whitened_spectrum(raw), families=specs, shaft_speed_hz=fr, slip_tolerance=tol
+            _whitened(raw, raws),
+            families=specs,
+            shaft_speed_hz=fr,
+            slip_tolerance=tol,
+            duration_s=x.size / fs,
         )
     }
     evidence, view_of = _best_per_family(scans)
@@ -173,6 +192,12 @@ def diagnose(
     if verdict in evidence:
         notes.append(f"{verdict} evidence from the {view_of[verdict]} record")
     return _assemble(verdict, conf, speed, ff, scan, evidence, sig, matches, model_matching, notes)
+
+
+def _whitened(first: RecordSpectrum, rest: Iterator[RecordSpectrum]) -> Iterator[RecordSpectrum]:
+    yield whitened_spectrum(first)
+    for raw in rest:
+        yield whitened_spectrum(raw)
 
 
 def _best_per_family(

@@ -12,7 +12,8 @@ corrected for the number of bands searched (``n_searches``).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import itertools
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +21,7 @@ import numpy as np
 from model.errors import ParameterError
 from model.signal._filterbank import RecordSpectrum, band_envelope, record_spectrum
 from model.signal._validate import positive, signal_1d
-from model.signal.envelope import ses_of_power
+from model.signal.envelope import AveragedSES, ses_of_power
 from model.signal.evidence import (
     _FLOOR_BINS,
     DEFAULT_SLIP_TOLERANCE,
@@ -150,17 +151,28 @@ def select_bands(
 
 
 def scan_spectrum(
-    spec: RecordSpectrum,
+    spec: RecordSpectrum | Iterable[RecordSpectrum],
     *,
     families: tuple[FamilySpec, ...],
     shaft_speed_hz: float,
     slip_tolerance: float,
     max_level: int = DEFAULT_MAX_LEVEL,
+    duration_s: float | None = None,
 ) -> BandScan:
-    """``select_bands`` on a record's FFT (arguments already checked)."""
-    fs = spec.fs_hz
+    """``select_bands`` on a record's FFT (arguments already checked).
+
+    ``spec`` may also be the FFTs of consecutive, equally long blocks of one
+    long record (``record_blocks``), produced one at a time: each band's
+    averaged SES then pools the Welch segments of every block (its degrees of
+    freedom add up) and its kurtosis is the blocks' mean, so the memory held
+    is that of one block whatever the record's length. ``duration_s`` is the
+    whole record's (it sets the averaging segment); default the one spectrum's.
+    """
+    blocks = iter([spec] if isinstance(spec, RecordSpectrum) else spec)
+    first = next(blocks)
+    fs = first.fs_hz
     fr = shaft_speed_hz
-    seg_s = segment_length_s(spec.n_samples / fs, fr)
+    seg_s = segment_length_s(first.n_samples / fs if duration_s is None else duration_s, fr)
     floor_hz = (_FLOOR_BINS // 2 + 2) / seg_s
     reach = max(s.reach_hz(slip_tolerance, BAND_HARMONICS) for s in families)
     reach_all = max(s.reach_hz(slip_tolerance) for s in families)
@@ -168,23 +180,31 @@ def scan_spectrum(
     if need > fs / 2:
         raise ParameterError(f"fs_hz = {fs:g} is too low for fault combs reaching {need:.1f} Hz")
     bands = list(tree_bands(fs, min_bandwidth_hz=need, max_level=max_level))
-    kurt = np.empty(len(bands))
+    # The SES of a band reaches its width: the combs take what fits.
+    reach_of = [min(reach_all, max(hi - lo - floor_hz, reach)) for _lv, lo, hi in bands]
+    kurt = np.zeros(len(bands))
+    pooled: list[AveragedSES | None] = [None] * len(bands)
+    n_blocks = 0
+    for block in itertools.chain([first], blocks):
+        n_blocks += 1
+        for i, (_lv, lo, hi) in enumerate(bands):
+            env = band_envelope(block, (lo, hi), max_cyclic_hz=reach_of[i] + floor_hz)
+            sq = env.envelope.real**2 + env.envelope.imag**2
+            kurt[i] += kurtosis_of_power(sq)
+            ses = ses_of_power(
+                sq,
+                fs_hz=env.fs_hz,
+                band_hz=env.band_hz,
+                segment_s=seg_s,
+                max_frequency_hz=reach_of[i] + floor_hz,
+            )
+            pooled[i] = ses if pooled[i] is None else _pool(pooled[i], ses)
+    kurt /= n_blocks
     logp = np.zeros((len(bands), len(families)))
     best: dict[str, CombFit] = {}
-    for i, (_lv, lo, hi) in enumerate(bands):
-        # The SES of a band reaches its width: the combs take what fits.
-        reach_band = min(reach_all, max(hi - lo - floor_hz, reach))
-        env = band_envelope(spec, (lo, hi), max_cyclic_hz=reach_band + floor_hz)
-        sq = env.envelope.real**2 + env.envelope.imag**2
-        kurt[i] = kurtosis_of_power(sq)
-        ses = ses_of_power(
-            sq,
-            fs_hz=env.fs_hz,
-            band_hz=env.band_hz,
-            segment_s=seg_s,
-            max_frequency_hz=reach_band + floor_hz,
-        )
-        nses = normalise_ses(ses, max_frequency_hz=reach_band)
+    for i, ses in enumerate(pooled):
+        assert ses is not None
+        nses = normalise_ses(ses, max_frequency_hz=reach_of[i])
         for j, fam in enumerate(families):
             fit = _comb(
                 nses,
@@ -208,3 +228,38 @@ def scan_spectrum(
     )
     names = tuple(f.family for f in families)
     return BandScan(kurtogram=kg, log10_p=logp, families=names, evidence=evidence, segment_s=seg_s)
+
+
+def _pool(a: AveragedSES, b: AveragedSES) -> AveragedSES:
+    """Two averaged SES of the same band and axis as one: segments weighted by dof."""
+    if a.power.shape != b.power.shape:
+        raise ParameterError("blocks of one record must have the same length")
+    w = a.dof / (a.dof + b.dof)
+    power = a.power * w + b.power * (1.0 - w)
+    return AveragedSES(
+        frequency_hz=a.frequency_hz, power=power, dof=a.dof + b.dof, band_hz=a.band_hz
+    )
+
+
+def record_blocks(
+    samples: np.ndarray, *, fs_hz: float, shaft_speed_hz: float, max_samples: int
+) -> tuple[int, Iterator[RecordSpectrum]]:
+    """Split a long record into equal consecutive blocks, each FFT made when needed.
+
+    A block holds at most ``max_samples`` samples, or four SES averaging
+    segments (``segment_length_s``) if that is more, so that each block
+    still averages. Returns the number of blocks and an iterator over their
+    spectra (``record_spectrum``); a remainder shorter than the number of
+    blocks is dropped.
+    """
+    n = samples.shape[-1]
+    seg = segment_length_s(n / fs_hz, shaft_speed_hz)
+    min_length = int(np.ceil(4.0 * seg * fs_hz))
+    n_blocks = max(min(int(np.ceil(n / max_samples)), n // min_length), 1)
+    length = n // n_blocks
+
+    def spectra() -> Iterator[RecordSpectrum]:
+        for b in range(n_blocks):
+            yield record_spectrum(samples[b * length : (b + 1) * length], fs_hz)
+
+    return n_blocks, spectra()
