@@ -90,6 +90,10 @@ MAX_TOLERANCE = 0.05
 # Fewer shaft revolutions than this cannot support a healthy verdict: the SES
 # averages (8 revolutions each at least) would be too few to trust the floor.
 MIN_REVOLUTIONS_HEALTHY = 20.0
+# A nominal speed may be off by up to 10 % of the true one: the truth then lies
+# within nominal / 1.1 .. nominal / 0.9, i.e. -9.1 % .. +11.1 %; the shaft-line
+# search spans +/- 12 % so that a line at the edge still has its neighbourhood.
+SPEED_SEARCH_FRACTION = 0.12
 # Longer records are analysed in equal blocks of at most this many samples
 # (10.9 s at 48 kHz, 43.7 s at 12 kHz), the envelope spectra of the blocks
 # averaged: the memory a diagnosis holds stays that of one block (~60 MiB),
@@ -154,7 +158,9 @@ def diagnose(
             "their envelope spectra averaged"
         )
     # The first block's spectrum resolves the shaft lines well enough (>= 5 s).
-    speed = refine_from_spectrum(raw, nominal_hz=nominal_hz)
+    speed = refine_from_spectrum(
+        raw, nominal_hz=nominal_hz, search_fraction=SPEED_SEARCH_FRACTION
+    )
     if not speed.refined:
         notes.append("no shaft-rate line found: nominal speed used")
     fr = speed.shaft_speed_hz

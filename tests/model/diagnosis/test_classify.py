@@ -89,8 +89,8 @@ def test_impulse_train_at_a_shaft_harmonic_is_no_fault(rng) -> None:
     assert d.verdict in ("healthy", "no_call")
 
 
-@pytest.mark.parametrize("offset", [-0.05, 0.05])
-def test_nominal_speed_five_percent_off(rng, offset: float) -> None:
+@pytest.mark.parametrize("offset", [-0.10, -0.05, 0.05, 0.10])
+def test_nominal_speed_up_to_ten_percent_off(rng, offset: float) -> None:
     bearing = "6205-2RS JEM SKF"
     rpm_true = 1730.0
     fr = rpm_true / 60.0
