@@ -158,9 +158,7 @@ def diagnose(
             "their envelope spectra averaged"
         )
     # The first block's spectrum resolves the shaft lines well enough (>= 5 s).
-    speed = refine_from_spectrum(
-        raw, nominal_hz=nominal_hz, search_fraction=SPEED_SEARCH_FRACTION
-    )
+    speed = refine_from_spectrum(raw, nominal_hz=nominal_hz, search_fraction=SPEED_SEARCH_FRACTION)
     if not speed.refined:
         notes.append("no shaft-rate line found: nominal speed used")
     fr = speed.shaft_speed_hz

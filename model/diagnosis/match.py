@@ -250,6 +250,16 @@ def _huber(z: np.ndarray) -> np.ndarray:
     return np.where(a <= HUBER_SIGMA, a * a, 2.0 * HUBER_SIGMA * a - HUBER_SIGMA**2)
 
 
+def _corner_gains(k: np.ndarray) -> np.ndarray:
+    """``ln H(k f; f_c)`` for every corner of ``CORNER_ORDERS``, shape (n_corners, k.size)."""
+    return np.array(
+        [
+            np.zeros(k.size) if math.isinf(corner) else -0.5 * np.log1p((k / corner) ** 2)
+            for corner in CORNER_ORDERS
+        ]
+    )
+
+
 def _signature_loss(
     sig: Signature, meas: _Measured, fault_hz: float, band_width_hz: float
 ) -> tuple[float, int]:
@@ -268,16 +278,14 @@ def _signature_loss(
     # as a triangle, 1 - f / B: known, so it is part of the prediction.
     if fault_hz > 0.0 and band_width_hz > 0.0:
         ln_a = ln_a + np.log(np.maximum(1.0 - k * fault_hz / band_width_hz, REL_FLOOR))
-    best = math.inf
-    for corner in CORNER_ORDERS:
-        ln_h = np.zeros(k.size) if math.isinf(corner) else -0.5 * np.log1p((k / corner) ** 2)
-        pred = ln_a + ln_h
-        w = 1.0 / sigma[det] ** 2
-        offset = float(np.sum(w * (y[det] - pred[det])) / np.sum(w))
-        z = (y - pred - offset) / sigma
-        # Undetected lines: only a prediction above the bound costs.
-        z = np.where(det, z, np.minimum(z, 0.0))
-        best = min(best, float(np.sum(_huber(z))))
+    # Every corner at once: rows of (corner, harmonic).
+    pred = ln_a[None, :] + _corner_gains(k)
+    w = 1.0 / sigma[det] ** 2
+    offset = np.sum(w * (y[det] - pred[:, det]), axis=1) / np.sum(w)
+    z = (y - pred - offset[:, None]) / sigma
+    # Undetected lines: only a prediction above the bound costs.
+    z = np.where(det, z, np.minimum(z, 0.0))
+    best = min((math.inf, *(float(v) for v in np.sum(_huber(z), axis=1))))
     n = int(k.size)
     # Sidebands: no nuisance, compared where the carrier was detected.
     if meas.sb_k_index.size:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from model.errors import ParameterError
-from model.signal._filterbank import RecordSpectrum, band_envelope, record_spectrum
+from model.signal._filterbank import RecordSpectrum, band_envelopes, record_spectrum
 from model.signal._validate import positive, signal_1d
 from model.signal.envelope import AveragedSES, ses_of_power
 from model.signal.evidence import (
@@ -187,9 +187,13 @@ def scan_spectrum(
     n_blocks = 0
     for block in itertools.chain([first], blocks):
         n_blocks += 1
-        for i, (_lv, lo, hi) in enumerate(bands):
-            env = band_envelope(block, (lo, hi), max_cyclic_hz=reach_of[i] + floor_hz)
-            sq = env.envelope.real**2 + env.envelope.imag**2
+        envelopes = band_envelopes(
+            block,
+            [(lo, hi) for _lv, lo, hi in bands],
+            max_cyclic_hz=[r + floor_hz for r in reach_of],
+        )
+        for i, env in enumerate(envelopes):
+            sq = env.power()
             kurt[i] += kurtosis_of_power(sq)
             ses = ses_of_power(
                 sq,
@@ -198,13 +202,15 @@ def scan_spectrum(
                 segment_s=seg_s,
                 max_frequency_hz=reach_of[i] + floor_hz,
             )
-            pooled[i] = ses if pooled[i] is None else _pool(pooled[i], ses)
+            prev = pooled[i]
+            pooled[i] = ses if prev is None else _pool(prev, ses)
     kurt /= n_blocks
     logp = np.zeros((len(bands), len(families)))
     best: dict[str, CombFit] = {}
-    for i, ses in enumerate(pooled):
-        assert ses is not None
-        nses = normalise_ses(ses, max_frequency_hz=reach_of[i])
+    for i, band_ses in enumerate(pooled):
+        if band_ses is None:  # pragma: no cover - every band saw the first block
+            raise AssertionError("band without an envelope spectrum")
+        nses = normalise_ses(band_ses, max_frequency_hz=reach_of[i])
         for j, fam in enumerate(families):
             fit = _comb(
                 nses,

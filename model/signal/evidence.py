@@ -309,36 +309,28 @@ def _comb(
     n_searches: int,
 ) -> CombFit:
     """Best comb position: vectorised over the slip grid and the terms."""
-    m_sb = n_sidebands if modulation_hz > 0 else 0
     df = nses.resolution_hz
-    f_top = nses.frequency_hz[-1] - (_FLOOR_BINS // 2) * df
-    k_max = int(
-        min(n_harmonics, np.floor((f_top - m_sb * modulation_hz) / (f0 * (1 + slip_tolerance))))
+    ks, orders, grid, idx, coincident, n_grid = _comb_layout(
+        df,
+        nses.ratio.size,
+        float(nses.frequency_hz[-1]),
+        f0,
+        fr,
+        modulation_hz,
+        n_harmonics,
+        n_sidebands,
+        slip_tolerance,
     )
-    orders = np.array([0] + [m for m in range(-m_sb, m_sb + 1) if m != 0])
-    if k_max < 1:
+    if ks.size == 0:
         empty = np.zeros(0, dtype=bool)
         return CombFit(
             nses, family, f0, modulation_hz, f0, np.arange(1, 1), orders, empty, 0.0, 0, 0, 0.0
         )
-    ks = np.arange(1, k_max + 1)
-    # Terms: every (harmonic, order) pair; shape (T,)
-    term_k = np.repeat(ks, orders.size)
-    term_m = np.tile(orders, k_max)
-    step = df / (2.0 * k_max)
-    grid = np.arange(f0 * (1 - slip_tolerance), f0 * (1 + slip_tolerance) + step, step)
-    freqs = grid[:, None] * term_k[None, :] + term_m[None, :] * modulation_hz
-    idx = np.clip(np.rint(freqs / df).astype(int), 0, nses.ratio.size - 1)
-    # Coincident with a shaft harmonic: counted at its noise mean (a shaft line
-    # is no evidence of a fault).
-    shaft_dist = np.abs(freqs - np.rint(freqs / fr) * fr)
-    coincident = shaft_dist <= _COINCIDENCE_BINS * df
     ratio = np.where(coincident, 1.0, nses.ratio[idx])
     stat = ratio.sum(axis=1)
     best = int(np.argmax(stat))
-    n_terms = int(term_k.size)
+    n_terms = int(idx.shape[1])
     n_hits = int((nses.detected[idx[best]] & ~coincident[best]).sum())
-    n_grid = max(round(2 * slip_tolerance * f0 * k_max / df), 1)
     log_sf = gamma_logsf(float(stat[best]), n_terms * nses.dof / 2.0, 2.0 / nses.dof)
     log10_p = min(0.0, (log_sf + np.log(n_grid * n_searches)) / np.log(10.0))
     return CombFit(
@@ -355,6 +347,50 @@ def _comb(
         n_terms,
         float(log10_p),
     )
+
+
+@functools.lru_cache(maxsize=128)
+def _comb_layout(
+    df: float,
+    n_bins: int,
+    f_last: float,
+    f0: float,
+    fr: float,
+    modulation_hz: float,
+    n_harmonics: int,
+    n_sidebands: int,
+    slip_tolerance: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """Where a comb's terms fall on a spectrum's bins, for every slip position.
+
+    ``(ks, orders, grid, idx, coincident, n_grid)``: depends on the spectrum
+    only through its axis, so the bands of one level share it (cached).
+    """
+    m_sb = n_sidebands if modulation_hz > 0 else 0
+    f_top = f_last - (_FLOOR_BINS // 2) * df
+    k_max = int(
+        min(n_harmonics, np.floor((f_top - m_sb * modulation_hz) / (f0 * (1 + slip_tolerance))))
+    )
+    orders = np.array([0] + [m for m in range(-m_sb, m_sb + 1) if m != 0])
+    if k_max < 1:
+        none = np.zeros((0, 0), dtype=int)
+        return np.arange(1, 1), orders, np.zeros(0), none, none.astype(bool), 0
+    ks = np.arange(1, k_max + 1)
+    # Terms: every (harmonic, order) pair; shape (T,)
+    term_k = np.repeat(ks, orders.size)
+    term_m = np.tile(orders, k_max)
+    step = df / (2.0 * k_max)
+    grid = np.arange(f0 * (1 - slip_tolerance), f0 * (1 + slip_tolerance) + step, step)
+    freqs = grid[:, None] * term_k[None, :] + term_m[None, :] * modulation_hz
+    idx = np.clip(np.rint(freqs / df).astype(int), 0, n_bins - 1)
+    # Coincident with a shaft harmonic: counted at its noise mean (a shaft line
+    # is no evidence of a fault).
+    shaft_dist = np.abs(freqs - np.rint(freqs / fr) * fr)
+    coincident = shaft_dist <= _COINCIDENCE_BINS * df
+    n_grid = max(round(2 * slip_tolerance * f0 * k_max / df), 1)
+    for a in (ks, orders, grid, idx, coincident):
+        a.setflags(write=False)
+    return ks, orders, grid, idx, coincident, n_grid
 
 
 def comb_evidence(comb: CombFit) -> FamilyEvidence:
