@@ -7,8 +7,15 @@ warms the server (the first diagnosis builds the signature library), then measur
 * ingest + diagnose throughput: 10 s of ``POST /v1/records`` with 12 kHz float32 records
   of 10 s (480 kB raw bodies), from 4 client threads; target >= 20 records/s;
 * ``GET /v1/records/{id}/diagnosis`` latency p50/p99 with 100 concurrent requests;
-* peak resident memory of the server while a 60 s, 48 kHz float32 record (11.5 MB) is
-  uploaded and diagnosed; target <= 300 MB (the idle figure is printed beside it).
+* peak memory of the server and its diagnosis workers while a 60 s, 48 kHz float32
+  record (11.5 MB) is uploaded and diagnosed; target <= 300 MB (the idle figure is
+  printed beside it).
+
+Memory is given two ways, summed over the server process and all its children: RSS and
+PSS (``/proc/<pid>/smaps_rollup``). The workers are forked from the server and share its
+pages copy-on-write: a summed RSS counts each shared page once per process, PSS splits it
+between the processes that map it, so the PSS sum is the memory the machine spends (what
+a container limit counts). The target is judged on the PSS sum.
 
 It prints the figures and one PASS/FAIL line per target, and always exits 0. The machine's
 load average is printed too: figures are only meaningful when nothing else runs.
@@ -31,7 +38,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "tests" / "reliability"))
 
-from bcm_live import BEARING, LiveServer, PeakRss, running_server  # noqa: E402
+from bcm_live import BEARING, LiveServer, running_server  # noqa: E402
 
 MIB = 1024 * 1024
 THROUGHPUT_TARGET = 20.0  # records/s
@@ -48,6 +55,71 @@ def _record(rng: np.random.Generator, *, fs_hz: float, duration_s: float) -> byt
     ring = np.exp(-np.arange(200) / 20.0) * np.sin(2 * np.pi * 3000 * np.arange(200) / fs_hz)
     signal += np.convolve(impulses, ring)[:n]
     return signal.astype("<f4").tobytes()
+
+
+def _processes(server: LiveServer) -> list[int]:
+    import psutil
+
+    proc = psutil.Process(server.pid)
+    return [server.pid, *(child.pid for child in proc.children(recursive=True))]
+
+
+def _pss_bytes(pid: int) -> int:
+    with open(f"/proc/{pid}/smaps_rollup") as f:
+        for line in f:
+            if line.startswith("Pss:"):
+                return int(line.split()[1]) * 1024
+    return 0
+
+
+def _rss_bytes(pid: int) -> int:
+    with open(f"/proc/{pid}/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def memory(server: LiveServer) -> tuple[int, int, int]:
+    """(summed RSS, summed PSS, number of processes) of the server and its children."""
+    rss = pss = n = 0
+    for pid in _processes(server):
+        try:
+            rss, pss, n = rss + _rss_bytes(pid), pss + _pss_bytes(pid), n + 1
+        except OSError:  # a worker that just exited
+            continue
+    return rss, pss, n
+
+
+def _mib(memory_: tuple[int, int, int]) -> str:
+    rss, pss, n = memory_
+    return f"RSS {rss / MIB:.0f} MiB / PSS {pss / MIB:.0f} MiB ({n} processes)"
+
+
+class PeakMemory:
+    """The peak summed RSS and PSS of a live server and its children, every 10 ms."""
+
+    def __init__(self, server: LiveServer) -> None:
+        self.server = server
+        self.rss, self.pss, _ = memory(server)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        import psutil
+
+        while not self._stop.is_set():
+            try:
+                rss, pss, _ = memory(self.server)
+            except psutil.Error:
+                continue
+            self.rss, self.pss = max(self.rss, rss), max(self.pss, pss)
+            time.sleep(0.01)
+
+    def __enter__(self) -> PeakMemory:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
 
 
 def _post(client: httpx.Client, key: str, body: bytes, fs_hz: float) -> httpx.Response:
@@ -141,19 +213,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=10.0, help="throughput run length")
     parser.add_argument("--threads", type=int, default=4, help="uploading client threads")
     parser.add_argument("--gets", type=int, default=2000, help="GET diagnosis requests")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="BCM_DIAGNOSIS_WORKERS of the server (default: its own, one per CPU; 0: threads)",
+    )
     args = parser.parse_args(argv)
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
-    with running_server("sqlite") as server:
+    env = {} if args.workers is None else {"BCM_DIAGNOSIS_WORKERS": str(args.workers)}
+    print(f"diagnosis workers: {env.get('BCM_DIAGNOSIS_WORKERS', 'default')}")
+    with running_server("sqlite", env=env) as server:
         key = server.create_key("bench", "write")
-        idle_rss = server.rss_bytes()
+        idle = memory(server)
+        print(f"idle: {_mib(idle)}")
         with httpx.Client(base_url=server.url) as client:
             started = time.monotonic()
             warm = [_record(np.random.default_rng(99), fs_hz=12_000, duration_s=10.0)] * 3
             for body in warm:
                 assert _post(client, key, body, 12_000).status_code == 201
             print(
-                f"warm-up: 3 uploads in {time.monotonic() - started:.1f} s; server RSS "
-                f"{server.rss_bytes() / MIB:.0f} MiB"
+                f"warm-up: 3 uploads in {time.monotonic() - started:.1f} s; {_mib(memory(server))}"
             )
 
         stored, errors, elapsed, ids, post_lat = measure_throughput(
@@ -164,8 +244,7 @@ def main(argv: list[str] | None = None) -> int:
             f"ingest + diagnose: {stored} records of 10 s at 12 kHz in {elapsed:.1f} s "
             f"= {rate:.1f} records/s ({args.threads} clients), {errors} errors; POST "
             f"p50 {_percentile(post_lat, 50) * 1e3:.0f} ms, "
-            f"p99 {_percentile(post_lat, 99) * 1e3:.0f} ms; server RSS "
-            f"{server.rss_bytes() / MIB:.0f} MiB"
+            f"p99 {_percentile(post_lat, 99) * 1e3:.0f} ms; {_mib(memory(server))}"
         )
 
         started = time.monotonic()
@@ -181,16 +260,18 @@ def main(argv: list[str] | None = None) -> int:
         )
 
         big = _record(np.random.default_rng(7), fs_hz=48_000, duration_s=60.0)
-        before = server.rss_bytes()
-        with PeakRss(server) as rss, httpx.Client(base_url=server.url) as client:
+        before = memory(server)
+        with PeakMemory(server) as peak, httpx.Client(base_url=server.url) as client:
             started = time.monotonic()
             answer = _post(client, key, big, 48_000)
             upload_s = time.monotonic() - started
-        peak_mb = rss.peak / MIB
+        peak_mb = peak.pss / MIB
         print(
-            f"60 s 48 kHz record ({len(big) / MIB:.1f} MiB): {answer.status_code} in "
-            f"{upload_s:.1f} s; server RSS idle {idle_rss / MIB:.0f} MiB, before "
-            f"{before / MIB:.0f} MiB, peak {peak_mb:.0f} MiB (+{(rss.peak - before) / MIB:.0f} MiB)"
+            f"60 s 48 kHz record ({len(big) / MIB:.1f} MiB): {answer.status_code} "
+            f"{answer.json().get('diagnosis_status')} in {upload_s:.1f} s; server and workers: "
+            f"idle {_mib(idle)}; before {_mib(before)}; peak RSS sum {peak.rss / MIB:.0f} MiB "
+            f"(+{(peak.rss - before[0]) / MIB:.0f}), peak PSS sum {peak.pss / MIB:.0f} MiB "
+            f"(+{(peak.pss - before[1]) / MIB:.0f})"
         )
 
     print(f"load average after: {os.getloadavg()[0]:.2f}")
@@ -204,9 +285,10 @@ def main(argv: list[str] | None = None) -> int:
         f"p99 {p99 * 1e3:.0f} ms, {sum(get_errors.values())} errors"
     )
     print(
-        f"{_verdict(peak_mb <= MEMORY_TARGET_MB and answer.status_code == 201)} peak server "
-        f"memory {peak_mb:.0f} MiB during the 60 s 48 kHz upload (target <= "
-        f"{MEMORY_TARGET_MB:.0f}, ratio {peak_mb / MEMORY_TARGET_MB:.2f})"
+        f"{_verdict(peak_mb <= MEMORY_TARGET_MB and answer.status_code == 201)} peak memory "
+        f"(PSS summed over the server and its workers; the RSS sum counts shared pages once "
+        f"per process: {peak.rss / MIB:.0f} MiB) {peak_mb:.0f} MiB during the 60 s 48 kHz "
+        f"upload (target <= {MEMORY_TARGET_MB:.0f}, ratio {peak_mb / MEMORY_TARGET_MB:.2f})"
     )
     return 0
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from functools import lru_cache
 from pathlib import Path
 
@@ -9,6 +10,9 @@ from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
+# A diagnosis is CPU-bound, so workers beyond the cores add no throughput; each one can
+# hold a long record's working set, so a large host does not get one per core unasked.
+MAX_AUTO_WORKERS = 4
 
 
 class Settings(BaseSettings):
@@ -55,6 +59,12 @@ class Settings(BaseSettings):
         "pending, to be diagnosed by POST /v1/records/{id}/diagnoses).",
     )
     # diagnoses, spectra, simulations
+    diagnosis_workers: int | None = Field(
+        default=None,
+        ge=0,
+        description="Worker processes that run the diagnoses and simulations (unset: one per "
+        f"CPU, at most {MAX_AUTO_WORKERS}; 0: in the request's thread, in the server process).",
+    )
     max_simulation_s: float = Field(
         default=2.0, gt=0, description="Longest simulated record POST /v1/simulations runs, s."
     )
@@ -72,6 +82,15 @@ class Settings(BaseSettings):
         description="Most points an envelope spectrum answer holds (peak-preserving decimation).",
     )
     max_page_size: int = Field(default=500, ge=1, description="Most items in one listing page.")
+
+    @property
+    def worker_count(self) -> int:
+        """How many diagnosis worker processes to run (0: diagnose in the request thread)."""
+        if self.diagnosis_workers is not None:
+            return self.diagnosis_workers
+        # the CPUs this process may run on (a container's cpuset), not the host's
+        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+        return max(1, min(cpus or 1, MAX_AUTO_WORKERS))
 
     @property
     def blob_dir(self) -> Path:

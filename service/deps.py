@@ -10,6 +10,7 @@ from sqlalchemy.orm import Session
 
 from service.config import Settings
 from service.db import session_scope
+from service.workers import WorkerPool
 
 
 def get_session(request: Request) -> Iterator[Session]:
@@ -24,5 +25,12 @@ def get_app_settings(request: Request) -> Settings:
     return settings
 
 
+def get_worker_pool(request: Request) -> WorkerPool | None:
+    """The diagnosis worker pool (``None``: diagnoses run in the request's thread)."""
+    pool: WorkerPool | None = request.app.state.worker_pool
+    return pool
+
+
 SessionDep = Annotated[Session, Depends(get_session)]
 SettingsDep = Annotated[Settings, Depends(get_app_settings)]
+WorkerPoolDep = Annotated[WorkerPool | None, Depends(get_worker_pool)]

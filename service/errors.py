@@ -73,6 +73,10 @@ class Unprocessable(ProblemError):
     status = 422
 
 
+class ServiceUnavailable(ProblemError):
+    status = 503
+
+
 def problem_response(
     status: int,
     detail: str,

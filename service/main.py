@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
 from typing import Any
 
 from fastapi import APIRouter, FastAPI
@@ -18,6 +20,7 @@ from service.problems import as_problem_json, problem_responses
 from service.records.router import router as records_router
 from service.simulations.router import router as simulations_router
 from service.spectra.router import router as spectra_router
+from service.workers import WorkerPool
 
 API_VERSION = "0.1.0"
 
@@ -30,14 +33,33 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         version=API_VERSION,
         description=(service_doc or "").strip()
         + "\n\nCondition monitoring of rolling-element bearings.",
+        lifespan=_lifespan,
     )
     app.state.settings = settings
     app.state.engine = make_engine(settings.database_url)
+    workers = settings.worker_count
+    app.state.worker_pool = (
+        WorkerPool(workers=workers, database_url=settings.database_url) if workers else None
+    )
     install_error_handlers(app)
     app.include_router(health_router)
     app.include_router(_v1_router())
     _document_problems(app)
     return app
+
+
+@asynccontextmanager
+async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
+    pool: WorkerPool | None = app.state.worker_pool
+    if pool is not None:
+        # here, in the event loop's thread, before any request thread exists: the
+        # workers are forked (see service.workers); blocking the loop is fine at startup
+        pool.start()
+    try:
+        yield
+    finally:
+        if pool is not None:
+            pool.shutdown()
 
 
 def _document_problems(app: FastAPI) -> None:

@@ -44,6 +44,7 @@ _DESCRIPTIONS = {
     413: "Body or sample count over the configured limit.",
     415: "Unsupported content type.",
     422: "Invalid parameters, body or samples (the detail says which).",
+    503: "The worker process running the diagnosis died; retry (Retry-After).",
     507: "The samples could not be stored (disk full or failing); nothing was recorded.",
 }
 

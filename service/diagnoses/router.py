@@ -1,6 +1,6 @@
 """Diagnosis routes: the latest of a record, re-runs, the listing, and point trends.
 
-Re-runs are CPU-bound: plain ``def`` routes, so they run in the worker threadpool.
+Re-runs are CPU-bound: plain ``def`` routes, whose thread waits for a worker process.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from fastapi import APIRouter, Body, Query, status
 from pydantic import AwareDatetime
 
 from service.auth.deps import ReadPrincipal, WritePrincipal
-from service.deps import SessionDep, SettingsDep
+from service.deps import SessionDep, SettingsDep, WorkerPoolDep
 from service.diagnoses import service
 from service.diagnoses.repository import DiagnosisFilters
 from service.diagnoses.schemas import (
@@ -22,6 +22,7 @@ from service.diagnoses.schemas import (
     TrendRead,
     Verdict,
 )
+from service.problems import problem_responses
 
 router = APIRouter(tags=["diagnoses"])
 
@@ -59,12 +60,14 @@ def get_latest_diagnosis(
     response_model=DiagnosisRead,
     status_code=status.HTTP_201_CREATED,
     summary="Diagnose a record again",
+    responses=problem_responses(503),
 )
 def rerun_diagnosis(
     record_id: uuid.UUID,
     principal: WritePrincipal,
     session: SessionDep,
     settings: SettingsDep,
+    pool: WorkerPoolDep,
     options: Annotated[DiagnosisRequest | None, Body()] = None,
 ) -> DiagnosisRead:
     """Run the diagnosis again on a stored record, e.g. with another load_n or without matching."""
@@ -74,6 +77,7 @@ def rerun_diagnosis(
         principal.org_id,
         record_id,
         settings=settings,
+        pool=pool,
         load_n=options.load_n,
         model_matching=options.model_matching,
     )

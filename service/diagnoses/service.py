@@ -1,7 +1,8 @@
 """Diagnoses: run the engine on a stored record, keep the result, list and trend them.
 
 ``run_diagnosis`` is what ``POST /v1/records`` calls after storing a record and what a
-re-run calls; it is CPU-bound and runs in the request's worker thread.
+re-run calls; it is CPU-bound and runs in a worker process (``service.workers``), or in
+the request's thread when the service has no worker pool.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from datetime import datetime
 import numpy as np
 from sqlalchemy.orm import Session
 
-from model.diagnosis import ALGORITHM_VERSION, diagnose
+from model.diagnosis import ALGORITHM_VERSION
 from model.diagnosis import Diagnosis as ModelDiagnosis
 from model.errors import ModelError, ParameterError
 from service.assets import repository as assets_repository
@@ -36,6 +37,7 @@ from service.orm.records import Record
 from service.records.repository import Position
 from service.records.service import decode_cursor, encode_cursor, get_record
 from service.storage import BlobStore
+from service.workers import DiagnosisTask, WorkerPool
 
 
 @dataclass(frozen=True)
@@ -49,6 +51,7 @@ def run_diagnosis(
     record: Record,
     *,
     settings: Settings,
+    pool: WorkerPool | None,
     load_n: float | None = None,
     model_matching: bool = True,
     samples: np.ndarray | None = None,
@@ -56,12 +59,11 @@ def run_diagnosis(
     """Diagnose ``record`` from its stored samples and add the result as a new row.
 
     The load is ``load_n`` when given, else the record's, else its point's default, else
-    unknown (the signature library then spans several loads). ``samples``: the record's
-    samples already in memory (the ingest path has just stored them), so the blob is not
-    read back as a second copy.
+    unknown (the signature library then spans several loads). With a ``pool``, a worker
+    process runs the diagnosis on the blob (raises ``WorkerFailed`` when it dies);
+    without, this thread does, on ``samples`` when given (the ingest path has just
+    stored them, so the blob is not read back as a second copy).
     """
-    if samples is None:
-        samples = read_samples(settings, record)
     geometry = geometry_for(
         session,
         record.organization_id,
@@ -69,17 +71,22 @@ def run_diagnosis(
         bearing_name=record.bearing_name,
     )
     load = _load_of(session, record, load_n)
-    store = SignatureLibraryStore(session, algorithm_version=ALGORITHM_VERSION)
+    task = DiagnosisTask(
+        blob_path=str(BlobStore(settings.blob_dir).path(record.blob_key)),
+        fs_hz=record.fs_hz,
+        geometry=geometry,
+        rpm=record.rpm,
+        load_n=load.load_n,
+        model_matching=model_matching,
+    )
     try:
-        result = diagnose(
-            samples,
-            fs_hz=record.fs_hz,
-            geometry=geometry,
-            rpm=record.rpm,
-            load_n=load.load_n,
-            model_matching=model_matching,
-            signature_store=store,
-        )
+        if pool is not None:
+            result = pool.diagnose(task)
+        else:
+            if samples is None:
+                samples = read_samples(settings, record)
+            store = SignatureLibraryStore(session, algorithm_version=ALGORITHM_VERSION)
+            result = task.run(samples, store)
     except ParameterError as exc:
         raise Unprocessable(f"the record cannot be diagnosed: {exc}") from exc
     except ModelError as exc:
@@ -91,7 +98,7 @@ def run_diagnosis(
         bearing=geometry.name,
         rpm=record.rpm,
         fs_hz=record.fs_hz,
-        n_samples=int(samples.size),
+        n_samples=record.n_samples,
     )
     return repository.add_diagnosis(session, _row(record, result, parameters))
 
@@ -199,13 +206,19 @@ def rerun_diagnosis(
     record_id: uuid.UUID,
     *,
     settings: Settings,
+    pool: WorkerPool | None,
     load_n: float | None,
     model_matching: bool,
 ) -> DiagnosisRead:
     """Diagnose a stored record again (another load, without matching, a new algorithm)."""
     record = get_record(session, org_id, record_id)
     row = run_diagnosis(
-        session, record, settings=settings, load_n=load_n, model_matching=model_matching
+        session,
+        record,
+        settings=settings,
+        pool=pool,
+        load_n=load_n,
+        model_matching=model_matching,
     )
     return read_diagnosis(row)
 

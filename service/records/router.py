@@ -10,7 +10,7 @@ from fastapi.responses import FileResponse
 from pydantic import AwareDatetime
 
 from service.auth.deps import ReadPrincipal, WritePrincipal
-from service.deps import SessionDep, SettingsDep
+from service.deps import SessionDep, SettingsDep, WorkerPoolDep
 from service.problems import problem_responses
 from service.records import service
 from service.records.repository import RecordFilters
@@ -67,6 +67,7 @@ def create_record(
     principal: WritePrincipal,
     session: SessionDep,
     settings: SettingsDep,
+    pool: WorkerPoolDep,
     upload: UploadDep,
     metadata: Annotated[RecordMetadata, Query()],
     response: Response,
@@ -87,6 +88,7 @@ def create_record(
         query=metadata,
         idempotency_key=idempotency_key,
         settings=settings,
+        pool=pool,
     )
     response.headers["Location"] = f"/v1/records/{ingested.record.id}"
     if ingested.replayed:

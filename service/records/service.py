@@ -53,6 +53,7 @@ from service.records.schemas import (
 )
 from service.records.upload import Upload
 from service.storage import BlobStore
+from service.workers import WorkerPool
 
 logger = logging.getLogger("bearing_cm.records")
 
@@ -251,7 +252,11 @@ def with_diagnosis(
 
 
 def _diagnose(
-    session: Session, record: Record, samples: np.ndarray, settings: Settings
+    session: Session,
+    record: Record,
+    samples: np.ndarray | None,
+    settings: Settings,
+    pool: WorkerPool | None,
 ) -> RecordWithDiagnosis:
     """Run the diagnosis of a committed record; its failure leaves the record stored."""
     from service.diagnoses.service import run_diagnosis
@@ -259,7 +264,9 @@ def _diagnose(
     if not settings.diagnose_on_ingest:
         return with_diagnosis(record, None)
     try:
-        row = run_diagnosis(session, record, settings=settings, load_n=None, samples=samples)
+        row = run_diagnosis(
+            session, record, settings=settings, pool=pool, load_n=None, samples=samples
+        )
         session.flush()
     except Exception:
         logger.exception("diagnosis of record %s failed; the record is stored", record.id)
@@ -286,8 +293,9 @@ def ingest_record(
     query: RecordMetadata,
     idempotency_key: str | None,
     settings: Settings,
+    pool: WorkerPool | None,
 ) -> Ingested:
-    """Decode, validate, store and diagnose one uploaded record."""
+    """Decode, validate, store and diagnose one uploaded record (in a worker of ``pool``)."""
     form = _validated(upload.fields, "form") if upload.fields else None
     meta = _merge(query, form, "form")
     decoded = _decode(upload, meta, settings)
@@ -383,8 +391,11 @@ def ingest_record(
             raise
         # a concurrent request with the same key won the race
         return _replay(session, existing, fingerprint, idempotency_key)  # type: ignore[arg-type]
-    # the decoded samples are exactly what the blob holds: diagnose them, not a re-read
-    return Ingested(record=_diagnose(session, record, decoded.samples, settings), replayed=False)
+    # the decoded samples are exactly what the blob holds: diagnose them, not a re-read;
+    # a worker reads the blob itself, and the server need not hold them meanwhile
+    samples = decoded.samples if pool is None else None
+    del decoded
+    return Ingested(record=_diagnose(session, record, samples, settings, pool), replayed=False)
 
 
 def get_record(session: Session, org_id: uuid.UUID, record_id: uuid.UUID) -> Record:

@@ -1,11 +1,11 @@
-"""``POST /v1/simulations``: a plain ``def`` route, the integration runs in a worker thread."""
+"""``POST /v1/simulations``: a plain ``def`` route, the integration runs in a worker process."""
 
 from __future__ import annotations
 
 from fastapi import APIRouter, status
 
 from service.auth.deps import WritePrincipal
-from service.deps import SessionDep, SettingsDep
+from service.deps import SessionDep, SettingsDep, WorkerPoolDep
 from service.simulations import service
 from service.simulations.schemas import SimulationRead, SimulationRequest
 
@@ -23,6 +23,7 @@ def create_simulation(
     principal: WritePrincipal,
     session: SessionDep,
     settings: SettingsDep,
+    pool: WorkerPoolDep,
 ) -> SimulationRead:
     """Simulate a bearing for a bounded duration; summarise it, optionally store it as a record."""
-    return service.run_simulation(session, principal.org_id, request, settings=settings)
+    return service.run_simulation(session, principal.org_id, request, settings=settings, pool=pool)

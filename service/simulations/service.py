@@ -27,15 +27,22 @@ from service.records.schemas import RecordMetadata
 from service.records.service import ingest_record
 from service.records.upload import Upload
 from service.simulations.schemas import SimulationRead, SimulationRequest
+from service.workers import WorkerPool, run_call
 
 # The simulator's default start-up transient is at most this long (see simulate_batch).
 _MAX_TRANSIENT_S = 1.0
 
 
 def run_simulation(
-    session: Session, org_id: uuid.UUID, request: SimulationRequest, *, settings: Settings
+    session: Session,
+    org_id: uuid.UUID,
+    request: SimulationRequest,
+    *,
+    settings: Settings,
+    pool: WorkerPool | None,
 ) -> SimulationRead:
-    """Simulate the case of ``request``; with ``store``, keep it as a record and diagnose it."""
+    """Simulate the case of ``request`` (in a worker of ``pool``, which loads numba); with
+    ``store``, keep it as a record and diagnose it."""
     _check_bounds(request, settings)
     geometry = resolve_bearing(session, org_id, request.bearing).geometry
     defect = None
@@ -50,8 +57,13 @@ def run_simulation(
         case = SimulationCase(
             shaft_speed_hz=request.rpm / 60.0, load_n=request.load_n, defect=defect
         )
-        result = simulate_response(
-            geometry, case, duration_s=request.duration_s, fs_hz=request.fs_hz
+        result = run_call(
+            pool,
+            simulate_response,
+            geometry,
+            case,
+            duration_s=request.duration_s,
+            fs_hz=request.fs_hz,
         )
         summary = summarize_simulation(result, geometry)
     except ParameterError as exc:
@@ -60,7 +72,7 @@ def run_simulation(
         raise Unprocessable(f"the simulation failed: {exc}") from exc
     if not request.store:
         return SimulationRead(summary=summary, record_id=None, measured_at=None, diagnosis=None)
-    return _store(session, org_id, request, result, summary, settings=settings)
+    return _store(session, org_id, request, result, summary, settings=settings, pool=pool)
 
 
 def rk4_steps(request: SimulationRequest) -> int:
@@ -97,6 +109,7 @@ def _store(
     summary: dict[str, Any],
     *,
     settings: Settings,
+    pool: WorkerPool | None,
 ) -> SimulationRead:
     # the ordinary ingest path: the same checks, durable storage and diagnosis as a POST
     buffer = io.BytesIO()
@@ -122,6 +135,7 @@ def _store(
         query=metadata,
         idempotency_key=None,
         settings=settings,
+        pool=pool,
     )
     stored = ingested.record
     diagnosis = (

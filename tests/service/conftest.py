@@ -2,7 +2,18 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
+
+
+@pytest.fixture
+def settings(database_url: str, tmp_path: Path):  # type: ignore[no-untyped-def]
+    """The test database and a private blob directory; diagnoses in the request thread
+    (test_workers.py runs the worker pool)."""
+    from service.config import Settings
+
+    return Settings(database_url=database_url, data_dir=tmp_path / "data", diagnosis_workers=0)
 
 
 def make_key(app, *, org: str = "acme", role: str = "write") -> str:  # type: ignore[no-untyped-def]

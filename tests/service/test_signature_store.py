@@ -117,7 +117,7 @@ def test_concurrent_diagnoses_simulate_a_missing_library_once(  # type: ignore[n
             start.wait()
             with session_scope(app.state.engine) as session:
                 record = session.get(Record, record_id)
-                run_diagnosis(session, record, settings=settings)
+                run_diagnosis(session, record, settings=settings, pool=None)
         except BaseException as exc:  # reported below, in the test's thread
             failures.append(exc)
 
