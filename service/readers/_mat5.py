@@ -223,4 +223,18 @@ def read_variable(f: IO[bytes], variable: Mat5Variable) -> np.ndarray:
             source_format=_FMT,
         )
     # MATLAB may store a double array as smaller integers; the class says what it is.
-    return values.astype(cls_dtype, copy=False).reshape(variable.shape, order="F")
+    if np.can_cast(values.dtype, cls_dtype, "safe"):
+        converted = values.astype(cls_dtype, copy=False)
+    else:
+        # Stored wider than the class (e.g. doubles in an int16 array): only a damaged
+        # file does that, and the values must survive the cast unchanged.
+        with np.errstate(invalid="ignore", over="ignore"):
+            converted = values.astype(cls_dtype)
+            intact = np.array_equal(converted.astype(values.dtype), values)
+        if not intact:
+            raise ReaderError(
+                f"mat: {what}: stored values do not fit its class "
+                f"{np.dtype(cls_dtype).name} (damaged file)",
+                source_format=_FMT,
+            )
+    return converted.reshape(variable.shape, order="F")

@@ -737,3 +737,18 @@ def test_missing_file_is_a_reader_error(tmp_path: Path) -> None:
 def test_rejects_a_bad_max_samples_argument() -> None:
     with pytest.raises(ValueError, match=r"max_samples must be a positive integer, got 0"):
         decode_samples(b"\0\0\0\0", content_type=OCTET, max_samples=0)
+
+
+@pytest.mark.parametrize("stored", [np.nan, 1.5, 1e6])
+def test_rejects_mat_whose_values_do_not_fit_their_class(stored: float) -> None:
+    values = np.arange(64.0)
+    values[17] = stored
+    body = bytearray(encode_mat({"x": values}))
+    # Array flags of the first matrix: after the 128-byte header, the matrix tag and the
+    # flags tag; the low byte is the class. Make it int16 (10) while the data stay doubles.
+    assert body[144] == 6
+    body[144] = 10
+    with pytest.raises(
+        ReaderError, match=r"mat: variable 'x': stored values do not fit its class int16"
+    ):
+        decode_samples(bytes(body), content_type=MAT)
