@@ -22,10 +22,11 @@ the next task runs on a new pool. Work is never retried here: the task in flight
 the one that exhausted the memory.
 
 A worker reads the record's blob itself (only the path is pickled) and reaches the
-signature libraries through its own engine on the service's database; a library is
-committed as soon as it is built, with ``INSERT ... ON CONFLICT DO NOTHING``, so two
-workers that build the same one store it once. A worker exits within a second of its
-parent: no orphan outlives a killed server.
+signature libraries through its own engine on the service's database. A library it does
+not find is built in a process forked from the worker for that diagnosis, so numba never
+stays resident; it is committed as soon as it is built, with ``INSERT ... ON CONFLICT DO
+NOTHING``, so two workers that build the same one store it once. A worker exits within a
+second of its parent: no orphan outlives a killed server.
 """
 
 from __future__ import annotations
@@ -66,6 +67,14 @@ _PARENT_POLL_S = 0.5
 class WorkerFailed(ServiceUnavailable):
     """A worker process died while it ran the task (killed, out of memory)."""
 
+    def __init__(self, detail: str) -> None:
+        # the one argument: it also travels back pickled from a worker
+        super().__init__(detail, headers={"Retry-After": "1"})
+
+
+class _LibraryMissing(Exception):
+    """The signature library a diagnosis needs is not stored yet."""
+
 
 @dataclass(frozen=True)
 class DiagnosisTask:
@@ -97,14 +106,19 @@ _worker_engine: Engine | None = None
 
 
 class _CommittingStore:
-    """The signature-library table through the worker's own engine, a transaction a call."""
+    """The signature-library table through the worker's own engine, a transaction a call;
+    unless ``build``, a missing library raises ``_LibraryMissing`` instead of being built."""
 
-    def __init__(self, engine: Engine) -> None:
+    def __init__(self, engine: Engine, *, build: bool) -> None:
         self._engine = engine
+        self._build = build
 
     def get(self, key: str) -> dict[str, Any] | None:
         with session_scope(self._engine) as session:
-            return SignatureLibraryStore(session, algorithm_version=ALGORITHM_VERSION).get(key)
+            value = SignatureLibraryStore(session, algorithm_version=ALGORITHM_VERSION).get(key)
+        if value is None and not self._build:
+            raise _LibraryMissing(key)
+        return value
 
     def put(self, key: str, value: dict[str, Any]) -> None:
         with session_scope(self._engine) as session:
@@ -113,6 +127,8 @@ class _CommittingStore:
 
 def _init_worker(database_url: str) -> None:
     global _worker_engine
+    if _worker_engine is not None:  # a builder forked from a worker (see _diagnose_blob)
+        _worker_engine.dispose(close=False)
     # A forked worker inherits the server's handlers: uvicorn's would shut the server
     # down for a signal sent to a worker. Ctrl-C reaches the whole process group; the
     # server then stops the pool itself.
@@ -142,11 +158,40 @@ def _give_back_memory() -> None:
         pass
 
 
-def _diagnose_blob(task: DiagnosisTask) -> ModelDiagnosis:
+def _diagnose_here(task: DiagnosisTask, *, build: bool) -> ModelDiagnosis:
     assert _worker_engine is not None, "not a worker process"
+    samples = np.load(task.blob_path, mmap_mode="r", allow_pickle=False)
+    store = _CommittingStore(_worker_engine, build=build)
+    return task.run(np.asarray(samples, dtype=np.float64), store)
+
+
+def _diagnose_building(task: DiagnosisTask) -> ModelDiagnosis:
+    return _diagnose_here(task, build=True)
+
+
+def _diagnose_blob(task: DiagnosisTask) -> ModelDiagnosis:
     try:
-        samples = np.load(task.blob_path, mmap_mode="r", allow_pickle=False)
-        return task.run(np.asarray(samples, dtype=np.float64), _CommittingStore(_worker_engine))
+        try:
+            return _diagnose_here(task, build=False)
+        except _LibraryMissing:
+            # Building a library loads numba and the simulator, ~140 MiB that would stay
+            # in this worker for good: a process forked for the build takes them along
+            # when it exits (a worker may fork: its only other Python thread is the
+            # parent watch). The library is stored: the next diagnosis finds it.
+            assert _worker_engine is not None
+            with ProcessPoolExecutor(
+                max_workers=1,
+                mp_context=multiprocessing.get_context("fork"),
+                initializer=_init_worker,
+                initargs=(_worker_engine.url.render_as_string(hide_password=False),),
+            ) as builder:
+                try:
+                    return builder.submit(_diagnose_building, task).result()
+                except BrokenProcessPool as exc:
+                    raise WorkerFailed(
+                        "the process building the signature library for this diagnosis "
+                        "died (killed, or out of memory); retry the request"
+                    ) from exc
     finally:
         _give_back_memory()
 
@@ -233,8 +278,7 @@ class WorkerPool:
             self._replace(executor)
             raise WorkerFailed(
                 "the worker process running this diagnosis died (killed, or out of "
-                "memory); nothing was stored by it, retry the request",
-                headers={"Retry-After": "1"},
+                "memory); nothing was stored by it, retry the request"
             ) from exc
         return result
 

@@ -181,6 +181,13 @@ def test_live_server_forks_its_workers_and_only_they_load_numba(live_kind: str) 
         workers = psutil.Process(server.pid).children(recursive=True)
         assert len(workers) == 2 and {w.ppid() for w in workers} == {server.pid}
         with httpx.Client(base_url=server.url) as client:
+            # a new database: the first diagnosis builds its signature library, in a
+            # process of its own, which takes numba along when it exits
+            first = upload_record(client, key, record_samples(0, duration_s=2.0))
+            assert first.status_code == 201, first.text
+            assert first.json()["diagnosis"]["signature_match"], first.text
+            assert psutil.Process(server.pid).children(recursive=True) == workers
+            assert not any(_maps_numba(pid) for pid in [server.pid, *(w.pid for w in workers)])
             simulated = client.post(
                 "/v1/simulations",
                 json={
