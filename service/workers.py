@@ -162,7 +162,7 @@ def _diagnose_here(task: DiagnosisTask, *, build: bool) -> ModelDiagnosis:
     assert _worker_engine is not None, "not a worker process"
     samples = np.load(task.blob_path, mmap_mode="r", allow_pickle=False)
     store = _CommittingStore(_worker_engine, build=build)
-    return task.run(np.asarray(samples, dtype=np.float64), store)
+    return task.run(samples, store)
 
 
 def _diagnose_building(task: DiagnosisTask) -> ModelDiagnosis:

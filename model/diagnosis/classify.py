@@ -42,8 +42,8 @@ synthetic records only (not calibrated on real data).
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -51,7 +51,7 @@ import numpy as np
 from model.bearing import fault_frequencies
 from model.diagnosis.result import ALGORITHM_VERSION, Diagnosis, EvidenceLine
 from model.errors import ParameterError
-from model.signal._filterbank import RecordSpectrum, whitened_spectrum
+from model.signal._filterbank import whitened_spectrum
 from model.signal._validate import positive, signal_1d
 from model.signal.bandselect import BandScan, FamilySpec, record_blocks, scan_spectrum
 from model.signal.evidence import (
@@ -96,7 +96,7 @@ MIN_REVOLUTIONS_HEALTHY = 20.0
 SPEED_SEARCH_FRACTION = 0.12
 # Longer records are analysed in equal blocks of at most this many samples
 # (10.9 s at 48 kHz, 43.7 s at 12 kHz), the envelope spectra of the blocks
-# averaged: the memory a diagnosis holds stays that of one block (~60 MiB),
+# averaged: the memory a diagnosis holds stays that of one block (~35 MiB),
 # whatever the record's length, and nothing of the record is left out.
 MAX_BLOCK_SAMPLES = 2**19
 
@@ -174,7 +174,7 @@ def diagnose(
     # raw view raised false alarms on healthy records).
     scans = {
         "whitened": scan_spectrum(
-            _whitened(raw, raws),
+            map(whitened_spectrum, itertools.chain([raw], raws)),
             families=specs,
             shaft_speed_hz=fr,
             slip_tolerance=tol,
@@ -196,12 +196,6 @@ def diagnose(
     if verdict in evidence:
         notes.append(f"{verdict} evidence from the {view_of[verdict]} record")
     return _assemble(verdict, conf, speed, ff, scan, evidence, sig, matches, model_matching, notes)
-
-
-def _whitened(first: RecordSpectrum, rest: Iterator[RecordSpectrum]) -> Iterator[RecordSpectrum]:
-    yield whitened_spectrum(first)
-    for raw in rest:
-        yield whitened_spectrum(raw)
 
 
 def _best_per_family(

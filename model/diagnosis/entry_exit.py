@@ -80,7 +80,7 @@ What it achieves (figures measured after the constants were fixed)
   dip has no step-like entry and the simulated response has its own
   consistent envelope structure before the main onset, which the split-half
   test does not tell from an entry.
-* CWRU, 71 correctly classified race faults (``/work/size_eval.py``, labels
+* CWRU, 71 correctly classified race faults at bcm-diag-1.1.0 (labels
   used only to score): 20 "detected", all at 1.5-4 mm (MAE 2.4 mm on them,
   Spearman 0.10); over all 71, used where detected and the signature estimate
   elsewhere: Spearman -0.04, coverage_80 0.72, MAE 0.85 mm, against 0.17,

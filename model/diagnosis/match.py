@@ -285,7 +285,7 @@ def _signature_loss(
     z = (y - pred - offset[:, None]) / sigma
     # Undetected lines: only a prediction above the bound costs.
     z = np.where(det, z, np.minimum(z, 0.0))
-    best = min((math.inf, *(float(v) for v in np.sum(_huber(z), axis=1))))
+    best = float(np.sum(_huber(z), axis=1).min())
     n = int(k.size)
     # Sidebands: no nuisance, compared where the carrier was detected.
     if meas.sb_k_index.size:

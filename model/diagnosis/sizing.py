@@ -29,7 +29,7 @@ What it achieves (figures fixed after the method, not used to set it)
 * CWRU (EDM 0.18-0.71 mm, 3 harmonics in the evidence): 80 correctly classified race
   faults, MAE 0.23 mm, Spearman 0.03, coverage_80 1.00: the size is not resolved,
   and the interval says so (``informative`` False, the note).
-  Re-measured with the current classifier (``/work/size_eval.py``): 71 correctly
+  Re-measured at bcm-diag-1.1.0 (labels used only to score): 71 correctly
   classified, Spearman 0.17, coverage_80 0.97, MAE 0.27 mm.
 * The entry-to-exit time is the physical alternative
   (:mod:`model.diagnosis.entry_exit`: ``L = 2 v_rel dt`` from the pass-averaged

@@ -69,11 +69,15 @@ def record_spectrum(samples: np.ndarray, fs_hz: float) -> RecordSpectrum:
     """FFT of the mean-removed record at a fast length (zero padded)."""
     n = samples.shape[-1]
     n_fft = sfft.next_fast_len(n, real=True)
+    return RecordSpectrum(bins=centred_rfft(samples, n_fft), n_fft=n_fft, n_samples=n, fs_hz=fs_hz)
+
+
+def centred_rfft(x: np.ndarray, n_fft: int) -> np.ndarray:
+    """``rfft(x - mean(x), n_fft)``: one zero-padded buffer, transformed in place."""
     buf = np.empty(n_fft)
-    np.subtract(samples, samples.mean(), out=buf[:n])
-    buf[n:] = 0.0
-    bins = sfft.rfft(buf, overwrite_x=True)
-    return RecordSpectrum(bins=bins, n_fft=n_fft, n_samples=n, fs_hz=fs_hz)
+    np.subtract(x, x.mean(), out=buf[: x.size])
+    buf[x.size :] = 0.0
+    return sfft.rfft(buf, overwrite_x=True)
 
 
 def band_envelope(

@@ -183,7 +183,7 @@ def scan_spectrum(
     # The SES of a band reaches its width: the combs take what fits.
     reach_of = [min(reach_all, max(hi - lo - floor_hz, reach)) for _lv, lo, hi in bands]
     kurt = np.zeros(len(bands))
-    pooled: list[AveragedSES | None] = [None] * len(bands)
+    pooled: list[AveragedSES] = []
     n_blocks = 0
     for block in itertools.chain([first], blocks):
         n_blocks += 1
@@ -202,14 +202,14 @@ def scan_spectrum(
                 segment_s=seg_s,
                 max_frequency_hz=reach_of[i] + floor_hz,
             )
-            prev = pooled[i]
-            pooled[i] = ses if prev is None else _pool(prev, ses)
+            if n_blocks == 1:
+                pooled.append(ses)
+            else:
+                pooled[i] = _pool(pooled[i], ses)
     kurt /= n_blocks
     logp = np.zeros((len(bands), len(families)))
     best: dict[str, CombFit] = {}
     for i, band_ses in enumerate(pooled):
-        if band_ses is None:  # pragma: no cover - every band saw the first block
-            raise AssertionError("band without an envelope spectrum")
         nses = normalise_ses(band_ses, max_frequency_hz=reach_of[i])
         for j, fam in enumerate(families):
             fit = _comb(

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.fft as sfft
 
-from model.signal._filterbank import BandEnvelope, band_envelope, record_spectrum
+from model.signal._filterbank import BandEnvelope, band_envelope, centred_rfft, record_spectrum
 from model.signal._validate import band as check_band
 from model.signal._validate import positive, signal_1d
 from model.signal.whitening import _prewhiten
@@ -199,10 +199,7 @@ _RESAMPLE_EDGE = 32
 def _resample_low(sq: np.ndarray, fs_hz: float, fs_new_hz: float) -> tuple[np.ndarray, float]:
     n = sq.size
     n_fft = sfft.next_fast_len(n, real=True)
-    buf = np.empty(n_fft)
-    np.subtract(sq, sq.mean(), out=buf[:n])
-    buf[n:] = 0.0
-    spec = sfft.rfft(buf, overwrite_x=True)
+    spec = centred_rfft(sq, n_fft)
     m = sfft.next_fast_len(int(np.ceil(n_fft * fs_new_hz / fs_hz)), real=True)
     low = sfft.irfft(spec[: m // 2 + 1], n=m, overwrite_x=True)
     low *= m / n_fft
