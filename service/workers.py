@@ -51,9 +51,11 @@ from sqlalchemy import Engine
 from model.bearing import BearingGeometry
 from model.diagnosis import ALGORITHM_VERSION, diagnose
 from model.diagnosis import Diagnosis as ModelDiagnosis
+from model.signal.source import BlockSource
 from service.db import make_engine, session_scope
 from service.diagnoses.repository import SignatureLibraryStore
 from service.errors import ServiceUnavailable
+from service.storage.npy_blocks import NpyBlocks
 
 logger = logging.getLogger("bearing_cm.workers")
 
@@ -88,7 +90,7 @@ class DiagnosisTask:
     load_n: float | None
     model_matching: bool
 
-    def run(self, samples: np.ndarray, store: Any) -> ModelDiagnosis:
+    def run(self, samples: np.ndarray | BlockSource, store: Any) -> ModelDiagnosis:
         """Diagnose ``samples`` (the blob's) with the signature libraries of ``store``."""
         return diagnose(
             samples,
@@ -161,9 +163,8 @@ def _give_back_memory() -> None:
 
 def _diagnose_here(task: DiagnosisTask, *, build: bool) -> ModelDiagnosis:
     assert _worker_engine is not None, "not a worker process"
-    samples = np.load(task.blob_path, mmap_mode="r", allow_pickle=False)
     store = _CommittingStore(_worker_engine, build=build)
-    return task.run(samples, store)
+    return task.run(NpyBlocks(task.blob_path), store)
 
 
 def _diagnose_building(task: DiagnosisTask) -> ModelDiagnosis:

@@ -52,7 +52,7 @@ from model.bearing import fault_frequencies
 from model.diagnosis.result import ALGORITHM_VERSION, Diagnosis, EvidenceLine
 from model.errors import ParameterError
 from model.signal._filterbank import whitened_spectrum
-from model.signal._validate import positive, signal_1d
+from model.signal._validate import positive
 from model.signal.bandselect import BandScan, FamilySpec, record_blocks, scan_spectrum
 from model.signal.evidence import (
     DEFAULT_SLIP_TOLERANCE,
@@ -61,6 +61,7 @@ from model.signal.evidence import (
     FamilyEvidence,
     robust_log10_p,
 )
+from model.signal.source import BlockSource, RecordSource
 from model.signal.speed import SpeedEstimate, refine_from_spectrum
 
 # Decades of false-alarm probability by which the winner must lead a second
@@ -102,7 +103,7 @@ MAX_BLOCK_SAMPLES = 2**19
 
 
 def diagnose(
-    samples: np.ndarray,
+    samples: np.ndarray | BlockSource,
     *,
     fs_hz: float,
     geometry: Any,
@@ -115,9 +116,11 @@ def diagnose(
 
     Parameters
     ----------
-    samples : ndarray, shape (n,)
+    samples : ndarray, shape (n,), or BlockSource
         Acceleration on the bearing housing (any unit), n >= 256, at least
-        ~20 shaft revolutions for a useful answer.
+        ~20 shaft revolutions for a useful answer. A ``BlockSource``
+        (``model.signal.source``) is read a block at a time: a long record
+        stored in a file is never held in memory whole.
     fs_hz : float
         Sampling rate, Hz, > 0.
     geometry : BearingGeometry
@@ -137,7 +140,7 @@ def diagnose(
     Diagnosis
     """
     fs = positive("fs_hz", fs_hz)
-    x = signal_1d("samples", samples, min_length=256)
+    x = RecordSource("samples", samples, min_length=256)
     nominal_hz = positive("rpm", rpm) / 60.0
     if load_n is not None:
         positive("load_n", load_n)
@@ -172,13 +175,15 @@ def diagnose(
     # Only the whitened record: the raw one's discrete machine lines beat with
     # each other into envelope lines the noise law does not know (checked: the
     # raw view raised false alarms on healthy records).
+    whitened = map(whitened_spectrum, itertools.chain([raw], raws))
+    del raw  # freed once the scan has moved past the first block
     scans = {
         "whitened": scan_spectrum(
-            map(whitened_spectrum, itertools.chain([raw], raws)),
+            whitened,
             families=specs,
             shaft_speed_hz=fr,
             slip_tolerance=tol,
-            duration_s=x.size / fs,
+            duration_s=x.n_samples / fs,
         )
     }
     evidence, view_of = _best_per_family(scans)
@@ -188,7 +193,7 @@ def diagnose(
     scan = scans["whitened"]
     matches = _match(evidence, geometry, fr, load_n, signature_store) if model_matching else None
     verdict, conf = _decide(sig, matches, notes)
-    n_revs = x.size / fs * fr
+    n_revs = x.n_samples / fs * fr
     if verdict == "healthy" and n_revs < MIN_REVOLUTIONS_HEALTHY:
         # Absence of evidence in a few revolutions is no evidence of health.
         notes.append(f"record holds {n_revs:.1f} revolutions: too short for a healthy verdict")

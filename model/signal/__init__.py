@@ -18,6 +18,9 @@ bandselect
     band per family; the tree's kurtosis comes with it.
 speed
     ``refine_speed``: shaft speed from shaft-rate lines near the nominal value.
+source
+    ``BlockSource``: a record read a block at a time (a long record in a file);
+    ``RecordSource`` checks the blocks a diagnosis takes from it or from an array.
 evidence
     ``FamilyEvidence`` and friends (the contract with ``model.diagnosis``),
     ``normalise_ses``, ``search_family``: harmonic combs with sidebands, SNR
@@ -44,6 +47,7 @@ from model.signal.evidence import (
     search_family,
 )
 from model.signal.kurtogram import Kurtogram, fast_kurtogram
+from model.signal.source import BlockSource, RecordSource
 from model.signal.spectrum import Spectrum, amplitude_spectrum
 from model.signal.speed import SpeedEstimate, refine_speed
 from model.signal.whitening import cepstral_prewhiten
@@ -54,12 +58,14 @@ __all__ = [
     "ROBUST_P",
     "AveragedSES",
     "BandScan",
+    "BlockSource",
     "EnvelopeSpectrum",
     "FamilyEvidence",
     "FamilySpec",
     "HarmonicLine",
     "Kurtogram",
     "NormalisedSES",
+    "RecordSource",
     "Sideband",
     "Spectrum",
     "SpeedEstimate",

@@ -33,6 +33,7 @@ from model.signal.evidence import (
     normalise_ses,
 )
 from model.signal.kurtogram import DEFAULT_MAX_LEVEL, Kurtogram, kurtosis_of_power, tree_bands
+from model.signal.source import BlockSource, RecordSource
 
 # Averaging segment, in shaft revolutions: at least 8 (resolution f_r / 8 keeps
 # the +/- f_r sidebands 8 bins from their carrier), at most 64 (f_r / 64: a
@@ -173,6 +174,8 @@ def scan_spectrum(
     fs = first.fs_hz
     fr = shaft_speed_hz
     seg_s = segment_length_s(first.n_samples / fs if duration_s is None else duration_s, fr)
+    blocks = itertools.chain([first], blocks)
+    del first  # one block's spectrum held at a time
     floor_hz = (_FLOOR_BINS // 2 + 2) / seg_s
     reach = max(s.reach_hz(slip_tolerance, BAND_HARMONICS) for s in families)
     reach_all = max(s.reach_hz(slip_tolerance) for s in families)
@@ -185,7 +188,7 @@ def scan_spectrum(
     kurt = np.zeros(len(bands))
     pooled: list[AveragedSES] = []
     n_blocks = 0
-    for block in itertools.chain([first], blocks):
+    for block in blocks:
         n_blocks += 1
         envelopes = band_envelopes(
             block,
@@ -248,7 +251,11 @@ def _pool(a: AveragedSES, b: AveragedSES) -> AveragedSES:
 
 
 def record_blocks(
-    samples: np.ndarray, *, fs_hz: float, shaft_speed_hz: float, max_samples: int
+    samples: np.ndarray | BlockSource | RecordSource,
+    *,
+    fs_hz: float,
+    shaft_speed_hz: float,
+    max_samples: int,
 ) -> tuple[int, Iterator[RecordSpectrum]]:
     """Split a long record into equal consecutive blocks, each FFT made when needed.
 
@@ -256,9 +263,16 @@ def record_blocks(
     segments (``segment_length_s``) if that is more, so that each block
     still averages. Returns the number of blocks and an iterator over their
     spectra (``record_spectrum``); a remainder shorter than the number of
-    blocks is dropped.
+    blocks is dropped (a block source's is still read, to be checked). Only
+    one block is converted to float64 at a time, and a ``BlockSource`` is read
+    a block at a time.
     """
-    n = samples.shape[-1]
+    source = (
+        samples
+        if isinstance(samples, RecordSource)
+        else RecordSource("samples", samples, min_length=256)
+    )
+    n = source.n_samples
     seg = segment_length_s(n / fs_hz, shaft_speed_hz)
     min_length = int(np.ceil(4.0 * seg * fs_hz))
     n_blocks = max(min(int(np.ceil(n / max_samples)), n // min_length), 1)
@@ -266,6 +280,7 @@ def record_blocks(
 
     def spectra() -> Iterator[RecordSpectrum]:
         for b in range(n_blocks):
-            yield record_spectrum(samples[b * length : (b + 1) * length], fs_hz)
+            yield record_spectrum(source.block(b * length, (b + 1) * length), fs_hz)
+        source.check_rest()
 
     return n_blocks, spectra()

@@ -1,0 +1,86 @@
+"""Records read a block at a time.
+
+A diagnosis analyses a long record in blocks (``bandselect.record_blocks``), so it
+never needs the whole record as float64 in memory: a :class:`BlockSource` (a file
+read on demand, say) gives its length and any block, and an array is converted one
+block at a time. Either way :class:`RecordSource` checks what it hands out: 1-D,
+long enough, finite.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from model.errors import ParameterError
+from model.signal._validate import signal_1d
+
+
+@runtime_checkable
+class BlockSource(Protocol):
+    """A 1-D record that need not be held in memory: its length and any block of it."""
+
+    @property
+    def n_samples(self) -> int:
+        """The number of samples."""
+        ...
+
+    def read(self, start: int, stop: int) -> np.ndarray:
+        """Samples ``start:stop`` (0 <= start < stop <= n_samples), any real dtype."""
+        ...
+
+
+class RecordSource:
+    """A record as checked float64 blocks, from an array or a :class:`BlockSource`.
+
+    An array is checked whole at once (shape, length, finite) without a float64 copy
+    of it; a block source is checked block by block as it is read, and every sample
+    of it is read once by :meth:`check_rest` at the latest.
+    """
+
+    def __init__(
+        self, name: str, samples: np.ndarray | BlockSource, *, min_length: int = 16
+    ) -> None:
+        self.name = name
+        self._source: BlockSource | None = None
+        self._array: np.ndarray | None = None
+        if isinstance(samples, BlockSource):
+            n = int(samples.n_samples)
+            self._source = samples
+        else:
+            arr = np.asarray(samples)
+            if arr.dtype.kind not in "fiu":  # not a real number type: convert it whole
+                arr = signal_1d(name, arr, min_length=min_length)
+            if arr.ndim != 1:
+                raise ParameterError(f"{name} must be 1-D, got shape {arr.shape}")
+            if not np.isfinite(arr).all():
+                raise ParameterError(f"{name} must be finite, got NaN or inf")
+            n = arr.size
+            self._array = arr
+        if n < min_length:
+            raise ParameterError(f"{name} must hold at least {min_length} samples, got {n}")
+        self.n_samples = n
+        self._read_to = 0  # a block source: every sample before this one was checked
+
+    def block(self, start: int, stop: int) -> np.ndarray:
+        """Samples ``start:stop`` as a finite 1-D float64 array."""
+        if not 0 <= start < stop <= self.n_samples:
+            raise ParameterError(f"{self.name}: block {start}:{stop} outside 0:{self.n_samples}")
+        if self._array is not None:
+            return np.asarray(self._array[start:stop], dtype=np.float64)
+        assert self._source is not None
+        out = signal_1d(self.name, self._source.read(start, stop), min_length=1)
+        if out.size != stop - start:
+            raise ParameterError(
+                f"{self.name}: block {start}:{stop} read {out.size} samples, "
+                f"expected {stop - start}"
+            )
+        if start <= self._read_to:
+            self._read_to = max(self._read_to, stop)
+        return out
+
+    def check_rest(self) -> None:
+        """Read and check the samples no block has covered (a block source's tail)."""
+        if self._source is not None and self._read_to < self.n_samples:
+            self.block(self._read_to, self.n_samples)

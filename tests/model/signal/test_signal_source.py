@@ -1,0 +1,103 @@
+"""Records read a block at a time: the same diagnosis, one block of memory."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from bcm_synthetic import fault_orders_of, impulse_train_record
+
+from model.bearing import get_bearing
+from model.diagnosis import diagnose
+from model.diagnosis.classify import MAX_BLOCK_SAMPLES
+from model.errors import ParameterError
+from model.signal.source import BlockSource, RecordSource
+
+FS = 12_000.0
+BEARING = "6205-2RS JEM SKF"
+RPM = 1800.0
+
+
+class ArrayBlocks:
+    """A block source over an array that records every read."""
+
+    def __init__(self, x: np.ndarray) -> None:
+        self.x = x
+        self.reads: list[tuple[int, int]] = []
+
+    @property
+    def n_samples(self) -> int:
+        return self.x.size
+
+    def read(self, start: int, stop: int) -> np.ndarray:
+        self.reads.append((start, stop))
+        return self.x[start:stop].copy()
+
+
+def _long_outer_record(rng: np.random.Generator) -> np.ndarray:
+    return impulse_train_record(
+        rng,
+        fs_hz=FS,
+        duration_s=2.3 * MAX_BLOCK_SAMPLES / FS,
+        rate_hz=fault_orders_of(BEARING)["outer"] * RPM / 60.0,
+        snr_db=-15.0,
+    )
+
+
+def _diagnose(samples: np.ndarray | BlockSource):
+    return diagnose(samples, fs_hz=FS, geometry=get_bearing(BEARING), rpm=RPM, model_matching=False)
+
+
+def test_block_source_is_read_once_in_bounded_blocks_and_diagnosed_as_the_array(rng) -> None:
+    x = _long_outer_record(rng)
+    source = ArrayBlocks(x)
+    assert isinstance(source, BlockSource)
+    from_source, from_array = _diagnose(source), _diagnose(x)
+    assert from_array.verdict == "outer"
+    assert from_source.to_dict() == from_array.to_dict()
+    # consecutive blocks of at most MAX_BLOCK_SAMPLES, then the remainder: every
+    # sample read exactly once
+    starts = [a for a, _ in source.reads]
+    assert starts == sorted(starts)
+    assert all(b - a <= MAX_BLOCK_SAMPLES for a, b in source.reads)
+    assert sum(b - a for a, b in source.reads) == x.size
+    assert source.reads[-1][1] == x.size
+
+
+def test_float32_record_is_converted_block_by_block_with_the_same_result(rng) -> None:
+    x = _long_outer_record(rng).astype(np.float32)
+    assert _diagnose(x).to_dict() == _diagnose(x.astype(np.float64)).to_dict()
+
+
+@pytest.mark.parametrize("where", [0, -1])
+def test_non_finite_sample_anywhere_in_a_block_source_is_refused(rng, where: int) -> None:
+    # -1: the last sample, in the remainder that no block covers
+    x = rng.standard_normal(3 * MAX_BLOCK_SAMPLES + 2)
+    x[where] = np.nan
+    with pytest.raises(ParameterError, match="finite"):
+        _diagnose(ArrayBlocks(x))
+
+
+@pytest.mark.parametrize("bad", [np.inf, np.nan])
+def test_non_finite_array_is_refused_before_any_analysis(rng, bad: float) -> None:
+    x = rng.standard_normal(40_000).astype(np.float32)
+    x[-1] = bad
+    with pytest.raises(ParameterError, match="finite"):
+        _diagnose(x)
+
+
+def test_shape_and_length_are_checked() -> None:
+    with pytest.raises(ParameterError, match="1-D"):
+        RecordSource("samples", np.zeros((2, 300)))
+    with pytest.raises(ParameterError, match="at least 256"):
+        RecordSource("samples", ArrayBlocks(np.zeros(255)), min_length=256)
+    with pytest.raises(ParameterError, match="outside"):
+        RecordSource("samples", np.zeros(300)).block(200, 301)
+
+
+def test_a_source_that_reads_short_is_an_error() -> None:
+    class Short(ArrayBlocks):
+        def read(self, start: int, stop: int) -> np.ndarray:
+            return super().read(start, stop)[:-1]
+
+    with pytest.raises(ParameterError, match="read 99 samples, expected 100"):
+        RecordSource("samples", Short(np.zeros(300))).block(0, 100)
