@@ -15,7 +15,9 @@ def _serve(args: argparse.Namespace) -> int:
 
     from service.config import get_settings
     from service.db import migrate
+    from service.malloc import limit_arenas
 
+    limit_arenas()  # before uvicorn's and AnyIO's threads exist (see service.malloc)
     settings = get_settings()
     migrate(settings.database_url)
     _bootstrap(settings.database_url, host=args.host, port=args.port)

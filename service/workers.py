@@ -31,7 +31,6 @@ second of its parent: no orphan outlives a killed server.
 
 from __future__ import annotations
 
-import ctypes
 import gc
 import logging
 import multiprocessing
@@ -55,6 +54,7 @@ from model.signal.source import BlockSource
 from service.db import make_engine, session_scope
 from service.diagnoses.repository import SignatureLibraryStore
 from service.errors import ServiceUnavailable
+from service.malloc import give_back_memory
 from service.storage.npy_blocks import NpyBlocks
 
 logger = logging.getLogger("bearing_cm.workers")
@@ -152,15 +152,6 @@ def _exit_with_parent(parent: int) -> None:
     os._exit(0)
 
 
-def _give_back_memory() -> None:
-    # glibc keeps freed heap for reuse; a long record would leave its working set
-    # resident in an idle worker
-    try:
-        ctypes.CDLL("libc.so.6").malloc_trim(0)
-    except (OSError, AttributeError):  # not glibc
-        pass
-
-
 def _diagnose_here(task: DiagnosisTask, *, build: bool) -> ModelDiagnosis:
     assert _worker_engine is not None, "not a worker process"
     store = _CommittingStore(_worker_engine, build=build)
@@ -195,14 +186,14 @@ def _diagnose_blob(task: DiagnosisTask) -> ModelDiagnosis:
                         "died (killed, or out of memory); retry the request"
                     ) from exc
     finally:
-        _give_back_memory()
+        give_back_memory()
 
 
 def _call(fn: Callable[..., T], args: tuple[Any, ...], kwargs: dict[str, Any]) -> T:
     try:
         return fn(*args, **kwargs)
     finally:
-        _give_back_memory()
+        give_back_memory()
 
 
 def _ready() -> int:
