@@ -17,6 +17,7 @@ from sqlalchemy.orm import Session
 from model.diagnosis import ALGORITHM_VERSION
 from model.diagnosis import Diagnosis as ModelDiagnosis
 from model.errors import ModelError, ParameterError
+from model.signal.source import BlockSource
 from service.assets import repository as assets_repository
 from service.assets.service import get_point
 from service.bearings.service import geometry_for
@@ -54,15 +55,15 @@ def run_diagnosis(
     pool: WorkerPool | None,
     load_n: float | None = None,
     model_matching: bool = True,
-    samples: np.ndarray | None = None,
+    samples: np.ndarray | BlockSource | None = None,
 ) -> Diagnosis:
     """Diagnose ``record`` from its stored samples and add the result as a new row.
 
     The load is ``load_n`` when given, else the record's, else its point's default, else
     unknown (the signature library then spans several loads). With a ``pool``, a worker
     process runs the diagnosis on the blob (raises ``WorkerFailed`` when it dies);
-    without, this thread does, on ``samples`` when given (the ingest path has just
-    stored them, so the blob is not read back as a second copy).
+    without, this thread does, on ``samples`` when given (the ingest path gives the blob
+    it has just stored read a block at a time, so that it is never loaded whole).
     """
     geometry = geometry_for(
         session,

@@ -8,7 +8,9 @@ _base
     finite, under ``max_samples``).
 _dispatch
     ``decode_samples``: picks the decoder from the content type, the file name or the
-    magic number; ``supported_content_types()`` for 415 answers.
+    magic number; ``stream_samples``, the same handing out ``StreamedRecord`` chunks (raw
+    and ``.npy`` read from their source a chunk at a time, never whole);
+    ``supported_content_types()`` for 415 answers.
 _raw, _npy, _wav, _csv, _mat, _json
     Raw little-endian float32/float64; ``.npy``/``.npz`` (headers parsed by hand, never
     ``np.load``, never a pickle); WAV (PCM and float, scipy); CSV/text (numpy, locale-free);
@@ -18,21 +20,32 @@ Every failure is a ``ReaderError`` (a ``ValueError``) whose message starts with 
 and says what is wrong.
 """
 
-from service.readers._base import DecodedRecord, ReaderError, TooManySamples, UnsupportedFormat
+from service.readers._base import (
+    CHUNK_SAMPLES,
+    DecodedRecord,
+    ReaderError,
+    StreamedRecord,
+    TooManySamples,
+    UnsupportedFormat,
+)
 from service.readers._dispatch import (
     decode_samples,
     detect_format,
+    stream_samples,
     supported_content_types,
     supported_extensions,
 )
 
 __all__ = [
+    "CHUNK_SAMPLES",
     "DecodedRecord",
     "ReaderError",
+    "StreamedRecord",
     "TooManySamples",
     "UnsupportedFormat",
     "decode_samples",
     "detect_format",
+    "stream_samples",
     "supported_content_types",
     "supported_extensions",
 ]

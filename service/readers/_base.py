@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import io
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -16,6 +17,9 @@ Source = bytes | bytearray | memoryview | str | os.PathLike[str] | BinaryIO
 
 # Array kinds a record may be stored as: float, signed and unsigned integer.
 _NUMERIC_KINDS = "fiu"
+# Samples a streamed record converts and checks at a time: 1 MiB of float64, so that a
+# long record is never held whole (nor its stored values beside their float64 copy).
+CHUNK_SAMPLES = (1 << 20) // 8
 
 
 class ReaderError(ValueError):
@@ -75,6 +79,90 @@ class DecodedRecord:
     @property
     def duration_s(self) -> float | None:
         return None if self.fs_hz is None else self.n_samples / self.fs_hz
+
+
+@dataclass(frozen=True, eq=False)
+class StreamedRecord:
+    """A record whose layout is checked and whose samples are handed out a chunk at a time.
+
+    ``chunks()`` yields float64, 1-D, finite arrays of at most ``CHUNK_SAMPLES`` that
+    together are the samples ``DecodedRecord`` would hold; a non-finite value raises the
+    same ``ReaderError`` as decoding whole, once every chunk has been scanned (the message
+    counts them all), and no chunk from the first bad one on is yielded. Raw and ``.npy``
+    bodies are read from their source as the chunks are taken, so the ingest path writes
+    the blob while it reads the body; other formats are decoded whole first
+    (``StreamedRecord.of``).
+    """
+
+    n_samples: int
+    fs_hz: float | None
+    rpm: float | None
+    source_format: str
+    read_chunks: Callable[[], Iterator[np.ndarray]]
+    channel: str | None = None
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, decoded: DecodedRecord) -> StreamedRecord:
+        """A record decoded whole, handed out as views of its samples."""
+        samples = decoded.samples
+        return cls(
+            n_samples=decoded.n_samples,
+            fs_hz=decoded.fs_hz,
+            rpm=decoded.rpm,
+            source_format=decoded.source_format,
+            read_chunks=lambda: (
+                samples[start : start + CHUNK_SAMPLES]
+                for start in range(0, samples.shape[0], CHUNK_SAMPLES)
+            ),
+            channel=decoded.channel,
+            metadata=decoded.metadata,
+        )
+
+    @classmethod
+    def stored(
+        cls, source: Input, *, offset: int, dtype: np.dtype, n_samples: int, fmt: str, what: str
+    ) -> StreamedRecord:
+        """``n_samples`` values of ``dtype`` at byte ``offset`` of ``source`` (all there),
+        read as the chunks are taken; no rate or speed."""
+        return cls(
+            n_samples=n_samples,
+            fs_hz=None,
+            rpm=None,
+            source_format=fmt,
+            read_chunks=partial(
+                _stream_values,
+                source,
+                offset=offset,
+                dtype=dtype,
+                count=n_samples,
+                fmt=fmt,
+                what=what,
+            ),
+            metadata={"dtype": dtype.name},
+        )
+
+    def chunks(self) -> Iterator[np.ndarray]:
+        """The samples in order, a checked float64 chunk at a time (see the class)."""
+        return self.read_chunks()
+
+    def decode(self) -> DecodedRecord:
+        """All the samples in one read-only float64 array, filled a chunk at a time (the
+        stored values are never held whole beside it)."""
+        samples = np.empty(self.n_samples, dtype=np.float64)
+        start = 0
+        for chunk in self.chunks():
+            samples[start : start + chunk.shape[0]] = chunk
+            start += chunk.shape[0]
+        samples.flags.writeable = False
+        return DecodedRecord(
+            samples=samples,
+            fs_hz=self.fs_hz,
+            rpm=self.rpm,
+            source_format=self.source_format,
+            channel=self.channel,
+            metadata=self.metadata,
+        )
 
 
 @dataclass(frozen=True)
@@ -209,16 +297,61 @@ def finish(
     )
 
 
+class _NonFinite:
+    """The non-finite samples of a record scanned in pieces: the first one and how many."""
+
+    def __init__(self) -> None:
+        self.first: int | None = None
+        self.value = 0.0
+        self.count = 0
+
+    def scan(self, samples: np.ndarray, offset: int) -> bool:
+        """Note the non-finite values of ``samples`` (sample ``offset`` on); all finite so far?"""
+        finite = np.isfinite(samples)
+        if not finite.all():
+            bad = np.flatnonzero(~finite)
+            if self.first is None:
+                self.first = offset + int(bad[0])
+                self.value = float(samples[bad[0]])
+            self.count += int(bad.size)
+        return self.count == 0
+
+    def check(self, fmt: str, what: str) -> None:
+        if self.first is None:
+            return
+        kind = "NaN" if np.isnan(self.value) else ("+inf" if self.value > 0 else "-inf")
+        more = f" (and {self.count - 1} more non-finite samples)" if self.count > 1 else ""
+        raise ReaderError(f"{fmt}: {what}: sample {self.first} is {kind}{more}", source_format=fmt)
+
+
 def check_finite(samples: np.ndarray, fmt: str, what: str) -> None:
-    finite = np.isfinite(samples)
-    if finite.all():
-        return
-    bad = np.flatnonzero(~finite)
-    first = int(bad[0])
-    value = samples[first]
-    kind = "NaN" if np.isnan(value) else ("+inf" if value > 0 else "-inf")
-    more = f" (and {bad.size - 1} more non-finite samples)" if bad.size > 1 else ""
-    raise ReaderError(f"{fmt}: {what}: sample {first} is {kind}{more}", source_format=fmt)
+    non_finite = _NonFinite()
+    non_finite.scan(samples, 0)
+    non_finite.check(fmt, what)
+
+
+def _stream_values(
+    source: Input, *, offset: int, dtype: np.dtype, count: int, fmt: str, what: str
+) -> Iterator[np.ndarray]:
+    """The ``count`` values of ``dtype`` at byte ``offset`` of ``source`` as checked float64
+    chunks (``StreamedRecord.chunks``); the caller has checked that they are all there."""
+    non_finite = _NonFinite()
+    with source.open() as f:
+        f.seek(offset)
+        for start in range(0, count, CHUNK_SAMPLES):
+            n = min(CHUNK_SAMPLES, count - start)
+            data = f.read(n * dtype.itemsize)
+            if len(data) < n * dtype.itemsize:
+                raise ReaderError(
+                    f"{fmt}: {what} ends after {start * dtype.itemsize + len(data)} bytes of "
+                    f"data, {count * dtype.itemsize} were there when it was opened",
+                    source_format=fmt,
+                )
+            with np.errstate(invalid="ignore", over="ignore"):  # non-finite values: below
+                chunk = np.frombuffer(data, dtype=dtype).astype(np.float64, copy=False)
+            if non_finite.scan(chunk, start):
+                yield chunk
+    non_finite.check(fmt, what)
 
 
 def positive_number(value: Any, fmt: str, name: str) -> float:

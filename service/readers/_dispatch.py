@@ -4,12 +4,21 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import PurePath
-from typing import Any
+from typing import Any, TypeVar
 
 from service.readers import _csv, _json, _mat, _npy, _raw, _wav
-from service.readers._base import DecodedRecord, Input, ReaderError, Source, UnsupportedFormat
+from service.readers._base import (
+    DecodedRecord,
+    Input,
+    ReaderError,
+    Source,
+    StreamedRecord,
+    UnsupportedFormat,
+)
 
 Decoder = Callable[..., DecodedRecord]
+Streamer = Callable[..., StreamedRecord]
+R = TypeVar("R", DecodedRecord, StreamedRecord)
 
 DECODERS: dict[str, Decoder] = {
     "raw": _raw.decode_raw,
@@ -19,6 +28,18 @@ DECODERS: dict[str, Decoder] = {
     "csv": _csv.decode_csv,
     "mat": _mat.decode_mat,
     "json": _json.decode_json,
+}
+
+
+def _decoded_whole(decoder: Decoder) -> Streamer:
+    return lambda source, **options: StreamedRecord.of(decoder(source, **options))
+
+
+# Raw and .npy values are read as the chunks are taken; the other formats decode whole.
+STREAMERS: dict[str, Streamer] = {
+    **{fmt: _decoded_whole(decoder) for fmt, decoder in DECODERS.items()},
+    "raw": _raw.stream_raw,
+    "npy": _npy.stream_npy,
 }
 
 # Content type -> format; the first type listed for a format is its canonical one.
@@ -190,6 +211,40 @@ def decode_samples(
     ReaderError
         Anything else wrong with the input; the message names the format and the problem.
     """
+    return _dispatch(
+        DECODERS,
+        source,
+        content_type=content_type,
+        filename=filename,
+        dtype=dtype,
+        channel=channel,
+        max_samples=max_samples,
+    )
+
+
+def stream_samples(source: Source, **options: Any) -> StreamedRecord:
+    """``decode_samples`` a chunk at a time: what the ingest path writes to its blob.
+
+    The arguments (``options``: content_type, filename, dtype, channel, max_samples) and
+    the errors are those of ``decode_samples``. A raw or ``.npy`` record is checked here
+    as far as its size and header tell (empty, truncated, too many samples, layout) and
+    its values are read as ``chunks()`` are taken, so that it is never in memory whole;
+    the non-finite check is then raised from ``chunks()``. Other formats are decoded
+    whole here and handed out as views.
+    """
+    return _dispatch(STREAMERS, source, **options)
+
+
+def _dispatch(
+    readers: dict[str, Callable[..., R]],
+    source: Source,
+    *,
+    content_type: str | None = None,
+    filename: str | None = None,
+    dtype: Any = None,
+    channel: str | int | None = None,
+    max_samples: int | None = None,
+) -> R:
     if max_samples is not None and (isinstance(max_samples, bool) or max_samples < 1):
         raise ValueError(f"max_samples must be a positive integer, got {max_samples!r}")
     data = Input.of(source)
@@ -197,7 +252,7 @@ def decode_samples(
         filename = data.path.name
     fmt = detect_format(content_type, filename, dtype=dtype, head=lambda: data.head(1024))
     try:
-        return DECODERS[fmt](data, dtype=dtype, channel=channel, max_samples=max_samples)
+        return readers[fmt](data, dtype=dtype, channel=channel, max_samples=max_samples)
     except ReaderError:
         raise
     except MemoryError:

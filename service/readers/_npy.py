@@ -17,6 +17,7 @@ from service.readers._base import (
     DecodedRecord,
     Input,
     ReaderError,
+    StreamedRecord,
     check_count,
     check_layout,
     finish,
@@ -73,27 +74,43 @@ def _read_array(
     f: IO[bytes], shape: tuple[int, ...], dtype: np.dtype, fmt: str, what: str
 ) -> np.ndarray:
     count = math.prod(shape)
-    nbytes = count * dtype.itemsize
-    data = f.read(nbytes)
-    if len(data) < nbytes:
-        raise ReaderError(
-            f"{fmt}: {what} is truncated: header declares {count} values of {dtype.name} "
-            f"({nbytes} bytes) but only {len(data)} bytes follow",
-            source_format=fmt,
-        )
+    data = f.read(count * dtype.itemsize)
+    _check_complete(count, dtype, len(data), fmt, what)
     return np.frombuffer(data, dtype=dtype, count=count).reshape(shape)
 
 
-def decode_npy(
+def _check_complete(count: int, dtype: np.dtype, n_following: int, fmt: str, what: str) -> None:
+    nbytes = count * dtype.itemsize
+    if n_following < nbytes:
+        raise ReaderError(
+            f"{fmt}: {what} is truncated: header declares {count} values of {dtype.name} "
+            f"({nbytes} bytes) but only {n_following} bytes follow",
+            source_format=fmt,
+        )
+
+
+def stream_npy(
     source: Input, *, channel: str | int | None, max_samples: int | None, **_: Any
-) -> DecodedRecord:
+) -> StreamedRecord:
+    """The header checked (layout, the count limit, every value present), the values read
+    a chunk at a time: a 1-D array's data are in order whatever its ``fortran_order``."""
     fmt, what = "npy", "array"
     with source.open() as f:
         shape, dtype = _read_header(f, fmt, what)
         squeezed = check_layout(shape, dtype, fmt, what)
         check_count(squeezed[0], max_samples, fmt, what)
-        values = _read_array(f, shape, dtype, fmt, what)
-    return finish(values, fmt=fmt, what=what, max_samples=max_samples)
+        offset = f.tell()
+    n_samples = squeezed[0]
+    _check_complete(n_samples, dtype, max(source.size - offset, 0), fmt, what)
+    return StreamedRecord.stored(
+        source, offset=offset, dtype=dtype, n_samples=n_samples, fmt=fmt, what=what
+    )
+
+
+def decode_npy(
+    source: Input, *, channel: str | int | None, max_samples: int | None, **_: Any
+) -> DecodedRecord:
+    return stream_npy(source, channel=channel, max_samples=max_samples).decode()
 
 
 class _Member:

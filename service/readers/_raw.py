@@ -6,7 +6,13 @@ from typing import Any
 
 import numpy as np
 
-from service.readers._base import DecodedRecord, Input, ReaderError, check_count, finish
+from service.readers._base import (
+    DecodedRecord,
+    Input,
+    ReaderError,
+    StreamedRecord,
+    check_count,
+)
 
 # Spellings accepted for the dtype of a raw body, all little-endian.
 RAW_DTYPES: dict[str, np.dtype] = {
@@ -40,9 +46,11 @@ def raw_dtype(dtype: str | np.dtype | type | None) -> np.dtype:
     return RAW_DTYPES[key]
 
 
-def decode_raw(
+def stream_raw(
     source: Input, *, dtype: str | np.dtype | None, max_samples: int | None, **_: Any
-) -> DecodedRecord:
+) -> StreamedRecord:
+    """The raw body checked for size (empty, whole samples, the count limit), its values
+    read a chunk at a time."""
     fmt = "raw"
     kind = raw_dtype(dtype)
     size = source.size
@@ -54,9 +62,14 @@ def decode_raw(
             f"({kind.itemsize} bytes each): truncated, or the wrong dtype?",
             source_format=fmt,
         )
-    check_count(size // kind.itemsize, max_samples, fmt, "body")
-    if source.path is not None:
-        values = np.fromfile(source.path, dtype=kind)
-    else:
-        values = np.frombuffer(source.read(), dtype=kind)
-    return finish(values, fmt=fmt, what="body", max_samples=max_samples)
+    n_samples = size // kind.itemsize
+    check_count(n_samples, max_samples, fmt, "body")
+    return StreamedRecord.stored(
+        source, offset=0, dtype=kind, n_samples=n_samples, fmt=fmt, what="body"
+    )
+
+
+def decode_raw(
+    source: Input, *, dtype: str | np.dtype | None, max_samples: int | None, **_: Any
+) -> DecodedRecord:
+    return stream_raw(source, dtype=dtype, max_samples=max_samples).decode()

@@ -1,9 +1,12 @@
 """The ingest path of a record and the read side.
 
-Ingest: decode the upload (``service.readers``), merge its metadata, validate it against
-the limits and the bearing's kinematics, write the samples durably (``service.storage``),
-commit the row, then diagnose. The row is committed before the diagnosis so that a 201
-never depends on the diagnosis, and SQLite's write lock is not held while it computes.
+Ingest: open the upload (``service.readers``: the layout and size checked, the samples
+not read yet), merge its metadata, validate it against the limits and the bearing's
+kinematics, stage the samples (``service.storage``: converted, checked and hashed a chunk
+at a time into a temporary ``.npy`` file, so that a long record is never held whole in
+the server), adopt that file as the blob, commit the row, then diagnose. The row is
+committed before the diagnosis so that a 201 never depends on the diagnosis, and SQLite's
+write lock is not held while it computes.
 """
 
 from __future__ import annotations
@@ -14,12 +17,13 @@ import hashlib
 import json
 import logging
 import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from pydantic import ValidationError
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
@@ -38,11 +42,11 @@ from service.errors import (
 from service.orm.diagnoses import Diagnosis
 from service.orm.records import Record
 from service.readers import (
-    DecodedRecord,
     ReaderError,
+    StreamedRecord,
     TooManySamples,
     UnsupportedFormat,
-    decode_samples,
+    stream_samples,
 )
 from service.records import repository
 from service.records.schemas import (
@@ -53,6 +57,7 @@ from service.records.schemas import (
 )
 from service.records.upload import Upload
 from service.storage import BlobStore
+from service.storage.npy_blocks import NpyBlocks
 from service.workers import WorkerPool
 
 logger = logging.getLogger("bearing_cm.records")
@@ -76,12 +81,38 @@ class Ingested:
     replayed: bool
 
 
-def _decode(upload: Upload, meta: RecordMetadata, settings: Settings) -> DecodedRecord:
+@contextmanager
+def _reader_errors() -> Iterator[None]:
+    """A reader's error as its answer: opening the upload and reading its samples."""
+    try:
+        yield
+    except TooManySamples as exc:
+        raise PayloadTooLarge(f"{exc} (BCM_MAX_SAMPLES)") from exc
+    except UnsupportedFormat as exc:
+        raise UnsupportedMediaType(str(exc)) from exc
+    except ReaderError as exc:
+        raise Unprocessable(str(exc)) from exc
+
+
+@contextmanager
+def _storage_errors(record_id: uuid.UUID) -> Iterator[None]:
+    """A failed write of the samples (a full disk, ...) as a 507: nothing is recorded."""
+    try:
+        yield
+    except OSError as exc:
+        logger.exception("cannot store the samples of record %s", record_id)
+        raise InsufficientStorage(
+            f"the samples could not be stored ({exc.strerror or exc}); nothing was recorded, "
+            "retry later"
+        ) from exc
+
+
+def _open(upload: Upload, meta: RecordMetadata, settings: Settings) -> StreamedRecord:
     channel: str | int | None = meta.channel
     if isinstance(channel, str) and channel.isdigit():
         channel = int(channel)
-    try:
-        return decode_samples(
+    with _reader_errors():
+        return stream_samples(
             upload.file,
             content_type=upload.content_type,
             filename=upload.filename,
@@ -89,12 +120,6 @@ def _decode(upload: Upload, meta: RecordMetadata, settings: Settings) -> Decoded
             channel=channel,
             max_samples=settings.max_samples,
         )
-    except TooManySamples as exc:
-        raise PayloadTooLarge(f"{exc} (BCM_MAX_SAMPLES)") from exc
-    except UnsupportedFormat as exc:
-        raise UnsupportedMediaType(str(exc)) from exc
-    except ReaderError as exc:
-        raise Unprocessable(str(exc)) from exc
 
 
 def _validated(fields: dict[str, Any], where: str) -> RecordMetadata:
@@ -134,7 +159,7 @@ def _merge(query: RecordMetadata, body: RecordMetadata | None, where: str) -> Re
     return RecordMetadata.model_validate(merged)
 
 
-def _fs_hz(meta: RecordMetadata, decoded: DecodedRecord) -> float:
+def _fs_hz(meta: RecordMetadata, decoded: StreamedRecord) -> float:
     if meta.fs_hz is not None and decoded.fs_hz is not None:
         if abs(meta.fs_hz - decoded.fs_hz) > _FS_RTOL * decoded.fs_hz:
             raise Unprocessable(
@@ -150,7 +175,7 @@ def _fs_hz(meta: RecordMetadata, decoded: DecodedRecord) -> float:
     return fs_hz
 
 
-def _rpm(meta: RecordMetadata, decoded: DecodedRecord) -> float:
+def _rpm(meta: RecordMetadata, decoded: StreamedRecord) -> float:
     # the caller's speed wins over a file's: files often carry a nominal one
     rpm = meta.rpm if meta.rpm is not None else decoded.rpm
     if rpm is None:
@@ -207,10 +232,14 @@ def _measured_at(meta: RecordMetadata, now: datetime) -> datetime:
     return measured_at
 
 
-def _fingerprint(samples: np.ndarray, resolved: dict[str, Any]) -> str:
-    digest = hashlib.sha256(json.dumps(resolved, sort_keys=True, default=str).encode())
-    digest.update(memoryview(np.ascontiguousarray(samples)).cast("B"))
-    return digest.hexdigest()
+def _fingerprint(resolved: dict[str, Any]) -> hashlib._Hash:
+    """The Idempotency-Key fingerprint of a request, seeded with its resolved metadata.
+
+    The float64 bytes of its samples follow (``BlobStore.stage`` feeds them as it writes
+    them): the hash of the two, as rows stored earlier hold it, so that a retry matches
+    whatever form (raw, ``.npy``, ...) its body comes in.
+    """
+    return hashlib.sha256(json.dumps(resolved, sort_keys=True, default=str).encode())
 
 
 def record_read(record: Record) -> RecordRead:
@@ -254,7 +283,7 @@ def with_diagnosis(
 def _diagnose(
     session: Session,
     record: Record,
-    samples: np.ndarray | None,
+    samples: NpyBlocks | None,
     settings: Settings,
     pool: WorkerPool | None,
 ) -> RecordWithDiagnosis:
@@ -298,7 +327,7 @@ def ingest_record(
     """Decode, validate, store and diagnose one uploaded record (in a worker of ``pool``)."""
     form = _validated(upload.fields, "form") if upload.fields else None
     meta = _merge(query, form, "form")
-    decoded = _decode(upload, meta, settings)
+    decoded = _open(upload, meta, settings)
     if upload.is_json and not upload.multipart:
         meta = _merge(meta, _json_metadata(upload), "body")
     if (meta.point_id is None) == (meta.bearing is None):
@@ -337,22 +366,19 @@ def ingest_record(
         "units": meta.units or "g",
         "measured_at": meta.measured_at,
     }
-    fingerprint = _fingerprint(decoded.samples, resolved)
-    if idempotency_key is not None:
-        existing = repository.get_by_idempotency_key(session, org_id, idempotency_key)
-        if existing is not None:
-            return _replay(session, existing, fingerprint, idempotency_key)
-
     record_id = uuid.uuid4()
     store = BlobStore(settings.blob_dir)
-    try:
-        blob = store.write_samples(f"{org_id}/{record_id.hex[:2]}/{record_id}.npy", decoded.samples)
-    except OSError as exc:
-        logger.exception("cannot store the samples of record %s", record_id)
-        raise InsufficientStorage(
-            f"the samples could not be stored ({exc.strerror or exc}); nothing was recorded, "
-            "retry later"
-        ) from exc
+    request_hash = _fingerprint(resolved)
+    with _reader_errors(), _storage_errors(record_id):
+        staged = store.stage(decoded.chunks(), decoded.n_samples, data_digests=[request_hash])
+    fingerprint = request_hash.hexdigest()
+    with staged:  # the staged file goes on every way out, unless it became the blob
+        if idempotency_key is not None:
+            existing = repository.get_by_idempotency_key(session, org_id, idempotency_key)
+            if existing is not None:
+                return _replay(session, existing, fingerprint, idempotency_key)
+        with _storage_errors(record_id):
+            blob = store.adopt(f"{org_id}/{record_id.hex[:2]}/{record_id}.npy", staged)
     record = Record(
         id=record_id,
         organization_id=org_id,
@@ -364,7 +390,7 @@ def ingest_record(
         rpm=rpm,
         load_n=load_n,
         units=meta.units or "g",
-        n_samples=decoded.n_samples,
+        n_samples=staged.n_samples,
         source_format=decoded.source_format,
         measured_at=measured_at,
         created_at=now,
@@ -391,10 +417,10 @@ def ingest_record(
             raise
         # a concurrent request with the same key won the race
         return _replay(session, existing, fingerprint, idempotency_key)  # type: ignore[arg-type]
-    # the decoded samples are exactly what the blob holds: diagnose them, not a re-read;
-    # a worker reads the blob itself, and the server need not hold them meanwhile
-    samples = decoded.samples if pool is None else None
+    # a worker reads the blob itself, and so does this thread, a block at a time: either
+    # way the samples are never held whole in the server (a record decoded whole goes here)
     del decoded
+    samples = NpyBlocks(store.path(blob.key)) if pool is None else None
     return Ingested(record=_diagnose(session, record, samples, settings, pool), replayed=False)
 
 

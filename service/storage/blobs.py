@@ -9,7 +9,7 @@ import time
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -26,11 +26,45 @@ class StoredBlob:
     n_bytes: int
 
 
-class _HashingWriter:
-    """A write-only file that hashes what goes through it."""
+class Digest(Protocol):
+    """A running hash (``hashlib.sha256()``, ...)."""
 
-    def __init__(self, raw: Any) -> None:
+    def update(self, data: bytes | memoryview, /) -> None: ...
+
+
+@dataclass(frozen=True)
+class StagedSamples:
+    """float64 samples written as a whole ``.npy`` file in the store's tmp dir, hashed,
+    not yet a blob.
+
+    Staging comes first so that a long record is written as it is read (never held whole)
+    and the blob's hash is known before anything is committed; ``BlobStore.adopt`` then
+    renames the file into place. Leaving the ``with`` block removes the file unless it
+    was adopted, so that no path through the ingest (a replay, an error) leaves it in tmp.
+    """
+
+    path: Path
+    n_samples: int
+    sha256: str
+    n_bytes: int
+
+    def discard(self) -> None:
+        self.path.unlink(missing_ok=True)
+
+    def __enter__(self) -> StagedSamples:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.discard()
+
+
+class _HashingWriter:
+    """A write-only file that hashes what goes through it; the samples' bytes alone also
+    go into ``data_digests`` (the caller's hashes of the samples, e.g. a request's)."""
+
+    def __init__(self, raw: Any, data_digests: Iterable[Digest] = ()) -> None:
         self._raw = raw
+        self._data_digests = tuple(data_digests)
         self.sha256 = hashlib.sha256()
         self.n_bytes = 0
 
@@ -39,28 +73,49 @@ class _HashingWriter:
         self.n_bytes += len(data)
         return int(self._raw.write(data))
 
+    def write_samples(self, chunk: np.ndarray) -> None:
+        # slices of the chunk's own buffer, never copies of it
+        data = chunk.data.cast("B")
+        for start in range(0, len(data), _WRITE_CHUNK_BYTES):
+            piece = data[start : start + _WRITE_CHUNK_BYTES]
+            for digest in self._data_digests:
+                digest.update(piece)
+            self.write(piece)
 
-# Slices written (and hashed) at a time: views of the array, never copies of it.
+
+# Slices written (and hashed) at a time.
 _WRITE_CHUNK_BYTES = 1 << 20
+_FLOAT64 = np.dtype(np.float64)
 
 
-def _write_npy(writer: _HashingWriter, samples: np.ndarray) -> None:
-    """``samples`` as a ``.npy`` file, byte for byte what ``np.save`` writes.
+def _write_npy(writer: _HashingWriter, n_samples: int, chunks: Iterable[np.ndarray]) -> None:
+    """``n_samples`` float64 samples given in ``chunks`` as a ``.npy`` file, byte for byte
+    what ``np.save`` writes of them as one array.
 
-    ``np.lib.format.write_array`` copies the data in 16 MiB chunks when the target is
-    not a plain file (here: the hashing writer); slices of the array's own buffer do not.
+    ``np.save`` would need the whole array; its header is a function of dtype and shape
+    alone, and its data the samples' native bytes in order.
     """
-    array = np.ascontiguousarray(samples)
-    if array.dtype.hasobject:
-        raise ValueError("object arrays cannot be stored as samples")
-    np.lib.format.write_array_header_1_0(writer, np.lib.format.header_data_from_array_1_0(array))  # type: ignore[arg-type]
-    data = memoryview(array.reshape(-1)).cast("B")
-    for start in range(0, len(data), _WRITE_CHUNK_BYTES):
-        writer.write(data[start : start + _WRITE_CHUNK_BYTES])
+    header = {
+        "descr": np.lib.format.dtype_to_descr(_FLOAT64),
+        "fortran_order": False,
+        "shape": (n_samples,),
+    }
+    np.lib.format.write_array_header_1_0(writer, header)
+    written = 0
+    for chunk in chunks:
+        if chunk.dtype != _FLOAT64 or chunk.ndim != 1:
+            raise ValueError(
+                f"samples are stored as 1-D float64, got {chunk.dtype} of shape {chunk.shape}"
+            )
+        writer.write_samples(np.ascontiguousarray(chunk))
+        written += chunk.shape[0]
+    if written != n_samples:
+        raise ValueError(f"{written} samples were given for a blob of {n_samples}")
 
 
-def _fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+def _fsync(path: Path, *, directory: bool = False) -> None:
+    flags = os.O_RDONLY | (getattr(os, "O_DIRECTORY", 0) if directory else 0)
+    fd = os.open(path, flags)
     try:
         os.fsync(fd)
     finally:
@@ -87,24 +142,49 @@ class BlobStore:
         path.mkdir(parents=True, exist_ok=True)
         return path
 
-    def write_samples(self, key: str, samples: np.ndarray) -> StoredBlob:
-        """Store ``samples`` as a ``.npy`` file durably; return its hash and size."""
-        final = self.path(key)
-        final.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp_name = tempfile.mkstemp(prefix=".tmp-", suffix=".npy", dir=final.parent)
-        tmp = Path(tmp_name)
+    def stage(
+        self,
+        chunks: Iterable[np.ndarray],
+        n_samples: int,
+        *,
+        data_digests: Iterable[Digest] = (),
+    ) -> StagedSamples:
+        """Write ``n_samples`` float64 samples, given in ``chunks``, to a ``.npy`` file in
+        ``tmp_dir``; the samples' bytes also go into each of ``data_digests``.
+
+        Any error (from ``chunks`` too, e.g. a bad value in the last one) removes the file.
+        """
+        fd, name = tempfile.mkstemp(prefix="stage-", suffix=".npy", dir=self.tmp_dir)
+        path = Path(name)
         try:
             with os.fdopen(fd, "wb") as raw:
-                writer = _HashingWriter(raw)
-                _write_npy(writer, samples)
-                raw.flush()
-                os.fsync(raw.fileno())
-            os.replace(tmp, final)
-            _fsync_dir(final.parent)
+                writer = _HashingWriter(raw, data_digests)
+                _write_npy(writer, n_samples, chunks)
         except BaseException:
-            tmp.unlink(missing_ok=True)
+            path.unlink(missing_ok=True)
             raise
-        return StoredBlob(key=key, sha256=writer.sha256.hexdigest(), n_bytes=writer.n_bytes)
+        return StagedSamples(
+            path=path,
+            n_samples=n_samples,
+            sha256=writer.sha256.hexdigest(),
+            n_bytes=writer.n_bytes,
+        )
+
+    def adopt(self, key: str, staged: StagedSamples) -> StoredBlob:
+        """Make ``staged`` the blob ``key`` durably: fsync the file, rename it into place
+        (atomic: tmp is on the same file system), fsync the directory."""
+        final = self.path(key)
+        final.parent.mkdir(parents=True, exist_ok=True)
+        _fsync(staged.path)
+        os.replace(staged.path, final)
+        _fsync(final.parent, directory=True)
+        return StoredBlob(key=key, sha256=staged.sha256, n_bytes=staged.n_bytes)
+
+    def write_samples(self, key: str, samples: np.ndarray) -> StoredBlob:
+        """Store float64 ``samples`` as a ``.npy`` file durably; return its hash and size."""
+        array = np.asarray(samples)
+        with self.stage([array], array.size) as staged:
+            return self.adopt(key, staged)
 
     def read_samples(self, key: str) -> np.ndarray:
         """The samples of ``key``."""

@@ -29,13 +29,13 @@ def test_outer_race_record_posted_is_diagnosed_outer_with_a_size(client, auth) -
     assert latest.json() == diagnosis
 
 
-def test_ingest_diagnoses_the_decoded_samples_without_reading_the_blob_back(
+def test_ingest_diagnoses_the_stored_blob_without_loading_it_whole(
     client, auth, monkeypatch
 ) -> None:
     from service.storage import BlobStore
 
     def no_read(*args, **kwargs):  # type: ignore[no-untyped-def]
-        raise AssertionError("the ingest path read the blob back")
+        raise AssertionError("the ingest path loaded the blob whole (it maps it)")
 
     monkeypatch.setattr(BlobStore, "read_samples", no_read)
     record = post_record(client, auth, "outer")

@@ -41,9 +41,55 @@ def test_rejects_a_key_that_leaves_the_store(tmp_path) -> None:
 
 def test_failed_write_leaves_no_file(tmp_path) -> None:
     store = BlobStore(tmp_path)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="1-D float64"):
         store.write_samples("a/b.npy", np.array([object()], dtype=object))
-    assert list((tmp_path / "a").iterdir()) == []
+    assert not store.path("a/b.npy").exists()
+    assert list(store.tmp_dir.iterdir()) == []
+
+
+def _chunks(x: np.ndarray, size: int):  # type: ignore[no-untyped-def]
+    return (x[start : start + size] for start in range(0, x.size, size))
+
+
+def test_staged_chunks_become_the_blob_np_save_would_write(tmp_path) -> None:
+    import hashlib
+    import io
+
+    store = BlobStore(tmp_path)
+    x = np.random.default_rng(2).standard_normal(300_001)
+    data_digest = hashlib.sha256(b"seed")
+    with store.stage(_chunks(x, 70_000), x.size, data_digests=[data_digest]) as staged:
+        assert staged.path.parent == store.tmp_dir and staged.n_samples == x.size
+        blob = store.adopt("org/ab/rec.npy", staged)
+    expected = io.BytesIO()
+    np.save(expected, x, allow_pickle=False)
+    assert store.path(blob.key).read_bytes() == expected.getvalue()
+    assert blob.sha256 == hashlib.sha256(expected.getvalue()).hexdigest() == staged.sha256
+    assert blob.n_bytes == len(expected.getvalue())
+    # the digests given see the samples' bytes alone, after what they held
+    assert data_digest.hexdigest() == hashlib.sha256(b"seed" + x.tobytes()).hexdigest()
+    assert list(store.tmp_dir.iterdir()) == []
+
+
+def test_staging_that_fails_in_its_last_chunk_leaves_nothing(tmp_path) -> None:
+    store = BlobStore(tmp_path)
+
+    def chunks():  # type: ignore[no-untyped-def]
+        yield np.zeros(1000)
+        raise ValueError("a bad value in the last chunk")
+
+    with pytest.raises(ValueError, match="last chunk"):
+        store.stage(chunks(), 2000)
+    with pytest.raises(ValueError, match="1000 samples were given for a blob of 2000"):
+        store.stage([np.zeros(1000)], 2000)
+    assert list(store.tmp_dir.iterdir()) == []
+
+
+def test_staged_samples_not_adopted_are_removed(tmp_path) -> None:
+    store = BlobStore(tmp_path)
+    with store.stage([np.zeros(10)], 10) as staged:
+        assert staged.path.is_file()
+    assert list(store.tmp_dir.iterdir()) == []
 
 
 def _age(path, seconds: float) -> None:  # type: ignore[no-untyped-def]
@@ -81,7 +127,7 @@ def test_blobs_sweep_command_keeps_the_records_samples(
         headers={**auth, "Content-Type": "application/octet-stream"},
     )
     assert record.status_code == 201
-    orphan = BlobStore(settings.blob_dir).write_samples("lost/one.npy", samples)
+    orphan = BlobStore(settings.blob_dir).write_samples("lost/one.npy", samples.astype(np.float64))
     monkeypatch.setenv("BCM_DATABASE_URL", settings.database_url)
     monkeypatch.setenv("BCM_DATA_DIR", str(settings.data_dir))
     get_settings.cache_clear()

@@ -21,12 +21,15 @@ from bcm_encoders import (
 )
 
 from service.readers import (
+    CHUNK_SAMPLES,
     DecodedRecord,
     ReaderError,
+    StreamedRecord,
     TooManySamples,
     UnsupportedFormat,
     decode_samples,
     detect_format,
+    stream_samples,
     supported_content_types,
 )
 
@@ -191,6 +194,90 @@ def test_npy_over_max_samples_before_reading(samples: np.ndarray) -> None:
     header_only = encode_npy(samples)[:128]  # the data is not there: refused on the header
     with pytest.raises(TooManySamples, match=r"npy: array holds 4096 samples"):
         decode_samples(header_only, content_type=NPY, max_samples=100)
+
+
+# --- streamed: raw and npy a chunk at a time ------------------------------------------
+
+
+def _joined(record: StreamedRecord) -> np.ndarray:
+    chunks = list(record.chunks())
+    for chunk in chunks:
+        assert chunk.dtype == np.float64 and chunk.ndim == 1 and chunk.size <= CHUNK_SAMPLES
+    return np.concatenate(chunks)
+
+
+@pytest.mark.parametrize(
+    ("stored", "content_type", "dtype"),
+    [
+        ("<f4", OCTET, "float32"),
+        ("<f8", OCTET, "float64"),
+        ("<f4", NPY, None),
+        (">i2", NPY, None),
+        ("fortran-row", NPY, None),
+    ],
+)
+def test_streamed_record_gives_the_decoded_samples_a_chunk_at_a_time(
+    rng: np.random.Generator, tmp_path: Path, stored: str, content_type: str, dtype: str | None
+) -> None:
+    x = rng.standard_normal(2 * CHUNK_SAMPLES + 123) * 50
+    if stored == "fortran-row":
+        body = encode_npy(np.asfortranarray(x[None, :]))
+    elif content_type == NPY:
+        body = encode_npy(x.astype(stored))
+    else:
+        body = x.astype(stored).tobytes()
+    whole = decode_samples(body, content_type=content_type, dtype=dtype)
+    path = tmp_path / "body"
+    path.write_bytes(body)
+    with path.open("rb") as spooled:
+        for source in (body, path, spooled):
+            record = stream_samples(source, content_type=content_type, dtype=dtype)
+            assert record.n_samples == whole.n_samples == x.size
+            assert record.source_format == whole.source_format
+            assert len(list(record.chunks())) == 3
+            np.testing.assert_array_equal(_joined(record), whole.samples)
+
+
+@pytest.mark.parametrize(
+    ("bad", "message", "n_yielded"),
+    [
+        ([-1], f"sample {2 * CHUNK_SAMPLES + 4} is NaN", 2),
+        ([10, -1], "sample 10 is NaN (and 1 more non-finite samples)", 0),
+        ([CHUNK_SAMPLES + 1, -2, -1], f"sample {CHUNK_SAMPLES + 1} is NaN (and 2 more", 1),
+    ],
+)
+def test_streamed_non_finite_sample_is_named_as_decoding_whole_names_it(
+    rng: np.random.Generator, bad: list[int], message: str, n_yielded: int
+) -> None:
+    x = rng.standard_normal(2 * CHUNK_SAMPLES + 5).astype(np.float32)
+    x[bad] = np.nan
+    with pytest.raises(ReaderError) as whole:
+        decode_samples(x.tobytes(), content_type=OCTET)
+    assert message in str(whole.value)
+    yielded = []
+    with pytest.raises(ReaderError) as streamed:
+        for chunk in stream_samples(x.tobytes(), content_type=OCTET).chunks():
+            yielded.append(chunk)
+    assert str(streamed.value) == str(whole.value)
+    # every chunk before the first bad value, none from it on
+    assert len(yielded) == n_yielded
+
+
+def test_streamed_npy_is_checked_on_its_header_before_any_value_is_read(
+    samples: np.ndarray,
+) -> None:
+    data = encode_npy(samples)
+    with pytest.raises(ReaderError, match=r"npy: array is truncated: header declares 4096 values"):
+        stream_samples(data[:-10], content_type=NPY)
+    with pytest.raises(TooManySamples, match=r"npy: array holds 4096 samples"):
+        stream_samples(data[:128], content_type=NPY, max_samples=100)
+
+
+def test_other_formats_stream_their_decoded_samples(samples: np.ndarray) -> None:
+    body = encode_wav(samples, 12_000)
+    record = stream_samples(body, content_type=WAV)
+    assert record.fs_hz == 12_000 and record.source_format == "wav"
+    np.testing.assert_array_equal(_joined(record), decode_samples(body, content_type=WAV).samples)
 
 
 # --- npz -------------------------------------------------------------------------------
