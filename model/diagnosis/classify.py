@@ -42,7 +42,6 @@ synthetic records only (not calibrated on real data).
 
 from __future__ import annotations
 
-import itertools
 import math
 from typing import Any
 
@@ -61,7 +60,7 @@ from model.signal.evidence import (
     FamilyEvidence,
     robust_log10_p,
 )
-from model.signal.source import BlockSource, RecordSource
+from model.signal.source import BlockSource, RecordSource, prepended
 from model.signal.speed import SpeedEstimate, refine_from_spectrum
 
 # Decades of false-alarm probability by which the winner must lead a second
@@ -175,7 +174,7 @@ def diagnose(
     # Only the whitened record: the raw one's discrete machine lines beat with
     # each other into envelope lines the noise law does not know (checked: the
     # raw view raised false alarms on healthy records).
-    whitened = map(whitened_spectrum, itertools.chain([raw], raws))
+    whitened = map(whitened_spectrum, prepended(raw, raws))
     del raw  # freed once the scan has moved past the first block
     scans = {
         "whitened": scan_spectrum(

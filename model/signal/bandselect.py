@@ -12,7 +12,6 @@ corrected for the number of bands searched (``n_searches``).
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
@@ -33,7 +32,7 @@ from model.signal.evidence import (
     normalise_ses,
 )
 from model.signal.kurtogram import DEFAULT_MAX_LEVEL, Kurtogram, kurtosis_of_power, tree_bands
-from model.signal.source import BlockSource, RecordSource
+from model.signal.source import BlockSource, RecordSource, prepended
 
 # Averaging segment, in shaft revolutions: at least 8 (resolution f_r / 8 keeps
 # the +/- f_r sidebands 8 bins from their carrier), at most 64 (f_r / 64: a
@@ -174,7 +173,7 @@ def scan_spectrum(
     fs = first.fs_hz
     fr = shaft_speed_hz
     seg_s = segment_length_s(first.n_samples / fs if duration_s is None else duration_s, fr)
-    blocks = itertools.chain([first], blocks)
+    blocks = prepended(first, blocks)
     del first  # one block's spectrum held at a time
     floor_hz = (_FLOOR_BINS // 2 + 2) / seg_s
     reach = max(s.reach_hz(slip_tolerance, BAND_HARMONICS) for s in families)
@@ -187,14 +186,15 @@ def scan_spectrum(
     reach_of = [min(reach_all, max(hi - lo - floor_hz, reach)) for _lv, lo, hi in bands]
     kurt = np.zeros(len(bands))
     pooled: list[AveragedSES] = []
-    n_blocks = 0
-    for block in blocks:
-        n_blocks += 1
+
+    def add_block(block: RecordSpectrum) -> None:
+        """Each band's kurtosis and SES of one block, pooled with the earlier ones'."""
         envelopes = band_envelopes(
             block,
             [(lo, hi) for _lv, lo, hi in bands],
             max_cyclic_hz=[r + floor_hz for r in reach_of],
         )
+        first = not pooled
         for i, env in enumerate(envelopes):
             sq = env.power()
             kurt[i] += kurtosis_of_power(sq)
@@ -205,10 +205,17 @@ def scan_spectrum(
                 segment_s=seg_s,
                 max_frequency_hz=reach_of[i] + floor_hz,
             )
-            if n_blocks == 1:
+            if first:
                 pooled.append(ses)
             else:
                 pooled[i] = _pool(pooled[i], ses)
+            del env, sq  # the envelope batch is freed before the next is made
+
+    n_blocks = 0
+    for block in blocks:
+        n_blocks += 1
+        add_block(block)
+        del block  # freed, with its envelopes, before the next block is made
     kurt /= n_blocks
     logp = np.zeros((len(bands), len(families)))
     best: dict[str, CombFit] = {}

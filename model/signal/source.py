@@ -9,12 +9,15 @@ long enough, finite.
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from collections.abc import Iterator
+from typing import Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
 from model.errors import ParameterError
 from model.signal._validate import signal_1d
+
+T = TypeVar("T")
 
 
 @runtime_checkable
@@ -84,3 +87,13 @@ class RecordSource:
         """Read and check the samples no block has covered (a block source's tail)."""
         if self._source is not None and self._read_to < self.n_samples:
             self.block(self._read_to, self.n_samples)
+
+
+def prepended(first: T, rest: Iterator[T]) -> Iterator[T]:
+    """``first``, then ``rest``; unlike ``itertools.chain([first], rest)``, which keeps
+    its arguments to the end, it lets go of ``first`` once ``first`` is taken (a block
+    spectrum held for nothing while the next ones are made)."""
+    held = [first]
+    del first
+    yield held.pop()
+    yield from rest
