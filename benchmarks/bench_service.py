@@ -17,6 +17,11 @@ pages copy-on-write: a summed RSS counts each shared page once per process, PSS 
 between the processes that map it, so the PSS sum is the memory the machine spends (what
 a container limit counts). The target is judged on the PSS sum.
 
+Before the server starts, one diagnosis of such a record is timed in this process (CPU
+time, signatures cached): the baseline. The throughput is also given as a share of what
+the machine's CPUs could diagnose at that rate, which does not depend on how fast the
+machine is today.
+
 It prints the figures and one PASS/FAIL line per target, and always exits 0. The machine's
 load average is printed too: figures are only meaningful when nothing else runs.
 """
@@ -204,6 +209,27 @@ async def _get_latencies(
     return latencies, errors
 
 
+def diagnosis_baseline(body: bytes) -> float:
+    """CPU seconds of one diagnosis of ``body`` in this process, signatures cached.
+
+    The unit of the service's work, measured in the same run: the throughput the
+    service could reach if the machine's CPUs did nothing but diagnoses is
+    ``cpus / baseline``, whatever the machine's speed today.
+    """
+    from model.bearing import get_bearing
+    from model.diagnosis import diagnose
+
+    samples = np.frombuffer(body, dtype="<f4")
+    geometry = get_bearing(BEARING)
+    diagnose(samples, fs_hz=12_000, geometry=geometry, rpm=1797)  # builds the signatures
+    times = []
+    for _ in range(5):
+        started = time.process_time()
+        diagnose(samples, fs_hz=12_000, geometry=geometry, rpm=1797)
+        times.append(time.process_time() - started)
+    return float(np.median(times))
+
+
 def _verdict(ok: bool) -> str:
     return "PASS" if ok else "FAIL"
 
@@ -223,6 +249,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
     env = {} if args.workers is None else {"BCM_DIAGNOSIS_WORKERS": str(args.workers)}
     print(f"diagnosis workers: {env.get('BCM_DIAGNOSIS_WORKERS', 'default')}")
+    cpus = os.cpu_count() or 1
+    baseline_s = diagnosis_baseline(
+        _record(np.random.default_rng(0), fs_hz=12_000, duration_s=10.0)
+    )
+    ceiling = cpus / baseline_s
+    print(
+        f"baseline: one diagnosis of a 10 s 12 kHz record in this process takes "
+        f"{baseline_s * 1e3:.0f} ms CPU: at most {ceiling:.1f} records/s on {cpus} CPUs"
+    )
     with running_server("sqlite", env=env) as server:
         key = server.create_key("bench", "write")
         idle = memory(server)
@@ -278,7 +313,8 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"{_verdict(rate >= THROUGHPUT_TARGET and errors == 0)} ingest + diagnose "
         f"{rate:.1f} records/s (target >= {THROUGHPUT_TARGET:.0f}, ratio "
-        f"{rate / THROUGHPUT_TARGET:.2f})"
+        f"{rate / THROUGHPUT_TARGET:.2f}; {rate / ceiling:.2f} of the {ceiling:.1f} records/s "
+        "that the CPUs could diagnose)"
     )
     print(
         f"{_verdict(not get_errors)} GET diagnosis at 100 concurrent: p50 {p50 * 1e3:.0f} ms, "
