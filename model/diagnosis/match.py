@@ -50,7 +50,7 @@ marginalised) feeds :mod:`model.diagnosis.sizing`.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -260,17 +260,34 @@ def _corner_gains(k: np.ndarray) -> np.ndarray:
     )
 
 
-def _signature_loss(
-    sig: Signature, meas: _Measured, fault_hz: float, band_width_hz: float
-) -> tuple[float, int]:
-    """Smallest loss over the nuisances (offset, corner) and the number of residuals."""
-    n_sig = len(sig.harmonics)
+def _signature_losses(
+    signatures: Sequence[Signature], meas: _Measured, fault_hz: float, band_width_hz: float
+) -> list[tuple[float, int]]:
+    """For each signature: the smallest loss over the nuisances (offset, corner) and the
+    number of residuals. Signatures of one harmonic count are scored in one array pass."""
+    out: list[tuple[float, int]] = [(math.inf, 0)] * len(signatures)
+    groups: dict[int, list[int]] = {}
+    for i, sig in enumerate(signatures):
+        groups.setdefault(len(sig.harmonics), []).append(i)
+    for n_sig, members in groups.items():
+        group = [signatures[i] for i in members]
+        for i, result in zip(
+            members, _group_losses(group, n_sig, meas, fault_hz, band_width_hz), strict=True
+        ):
+            out[i] = result
+    return out
+
+
+def _group_losses(
+    group: Sequence[Signature], n_sig: int, meas: _Measured, fault_hz: float, band_width_hz: float
+) -> list[tuple[float, int]]:
     use = meas.k <= n_sig
     k = meas.k[use]
     if k.size == 0 or not np.any(meas.detected[use]):
-        return math.inf, 0
+        return [(math.inf, 0)] * len(group)
     model_sigma = MODEL_TOLERANCE_DB * _DB_TO_LN
-    ln_a = np.log(np.asarray(sig.harmonics))[k - 1]
+    # rows: signatures; then (signature, corner, harmonic)
+    ln_a = np.log(np.array([sig.harmonics for sig in group], dtype=float))[:, k - 1]
     det = meas.detected[use]
     y = meas.ln_amp[use]
     sigma = np.hypot(model_sigma, meas.sigma[use])
@@ -278,28 +295,30 @@ def _signature_loss(
     # as a triangle, 1 - f / B: known, so it is part of the prediction.
     if fault_hz > 0.0 and band_width_hz > 0.0:
         ln_a = ln_a + np.log(np.maximum(1.0 - k * fault_hz / band_width_hz, REL_FLOOR))
-    # Every corner at once: rows of (corner, harmonic).
-    pred = ln_a[None, :] + _corner_gains(k)
+    # Every corner at once.
+    pred = ln_a[:, None, :] + _corner_gains(k)[None, :, :]
     w = 1.0 / sigma[det] ** 2
-    offset = np.sum(w * (y[det] - pred[:, det]), axis=1) / np.sum(w)
-    z = (y - pred - offset[:, None]) / sigma
+    offset = np.sum(w * (y[det] - pred[:, :, det]), axis=2) / np.sum(w)
+    z = (y - pred - offset[:, :, None]) / sigma
     # Undetected lines: only a prediction above the bound costs.
     z = np.where(det, z, np.minimum(z, 0.0))
-    best = float(np.sum(_huber(z), axis=1).min())
+    best = np.sum(_huber(z), axis=2).min(axis=1)
     n = int(k.size)
     # Sidebands: no nuisance, compared where the carrier was detected.
     if meas.sb_k_index.size:
-        ratios = np.maximum(sig.sideband_ratios(), SIDEBAND_RATIO_FLOOR)
+        ratios = np.maximum(
+            np.array([sig.sideband_ratios() for sig in group]), SIDEBAND_RATIO_FLOOR
+        )
         sb_k = meas.k[meas.sb_k_index]
         keep = sb_k <= n_sig
-        pred_sb = np.log(ratios[sb_k[keep] - 1])
+        pred_sb = np.log(ratios[:, sb_k[keep] - 1])
         y_sb = meas.ln_sb_ratio[keep]
         s_sb = np.hypot(SIDEBAND_TOLERANCE_DB * _DB_TO_LN, meas.sb_sigma[keep])
         z_sb = (y_sb - pred_sb) / s_sb
         z_sb = np.where(meas.sb_detected[keep], z_sb, np.minimum(z_sb, 0.0))
-        best += float(np.sum(_huber(z_sb)))
+        best = best + np.sum(_huber(z_sb), axis=1)
         n += int(np.count_nonzero(keep))
-    return best, n
+    return [(float(b), n) for b in best]
 
 
 def _comb_explains(
@@ -371,10 +390,12 @@ def _match_one(
     fault_hz = float(getattr(evidence, "found_fault_hz", 0.0) or 0.0)
     band = getattr(evidence, "band_hz", None)
     band_width = float(band[1] - band[0]) if band is not None else 0.0
-    losses = []
-    for sig in signatures:
-        loss, n = _signature_loss(sig, meas, fault_hz, band_width)
-        losses.append((loss, n, sig))
+    losses = [
+        (loss, n, sig)
+        for (loss, n), sig in zip(
+            _signature_losses(signatures, meas, fault_hz, band_width), signatures, strict=True
+        )
+    ]
     finite = [item for item in losses if math.isfinite(item[0])]
     if not finite:
         return HypothesisMatch(hypothesis, 0.0, 0.0, presence, 0, None, None, sizes, uniform)
