@@ -32,15 +32,21 @@ def _sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:
     cursor.close()
 
 
-# Sync routes and their dependencies run on AnyIO's 40-thread pool and each holds a
-# connection for its whole request: a smaller pool deadlocks under 100 concurrent
-# requests (threads wait for connections held by requests waiting for a thread).
+# Sync routes and their dependencies run on AnyIO's 40-thread pool, and a request holds
+# its connection from its first query to the session's teardown, across the waits for
+# a thread in between. So the connections held are bounded by the requests in flight,
+# not by the threads: a bounded pool deadlocks (threads wait for connections held by
+# requests waiting for a thread) once more requests are in flight than it has
+# connections, ending in QueuePool timeouts (measured on SQLite: 100 concurrent GETs
+# pass with 64, 300 time out). PostgreSQL's server caps its connections, so its pool
+# stays bounded (48 + 16): a burst beyond that may still time out there.
 POOL_SIZE = 48
 POOL_OVERFLOW = 16
-# SQLite connections cost a few hundred microseconds to open but hold their page and
-# statement caches while pooled: the pool keeps this many, a burst opens the rest of
-# the same total and closes them when they come back (measured: the server 7 MiB
-# smaller after 2,000 GETs at 100 concurrent).
+# SQLite connections are cheap to open and unbounded in number, so its pool has no
+# limit (300 concurrent GETs: 0 errors). Pooled connections hold their page and
+# statement caches, so the pool keeps only this many; a burst opens more and closes
+# them as they come back (measured: the server 7 MiB smaller after 2,000 GETs at 100
+# concurrent than when it kept 48).
 SQLITE_POOL_KEPT = 8
 
 
@@ -55,7 +61,7 @@ def make_engine(url: str) -> Engine:
             url,
             connect_args={"check_same_thread": False, "timeout": 30},
             pool_size=SQLITE_POOL_KEPT,
-            max_overflow=POOL_SIZE + POOL_OVERFLOW - SQLITE_POOL_KEPT,
+            max_overflow=-1,
         )
         event.listen(engine, "connect", _sqlite_pragmas)
         return engine

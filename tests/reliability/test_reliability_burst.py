@@ -1,0 +1,43 @@
+"""A burst of concurrent requests, more than the database pool's connections, is served."""
+
+from __future__ import annotations
+
+import asyncio
+from collections import Counter
+
+import httpx
+import pytest
+from bcm_live import LiveServer
+
+# Well above the 40 request threads and the 64 connections a bounded pool would hold.
+CONCURRENCY = 300
+
+
+async def _burst(url: str, key: str, total: int) -> Counter[str]:
+    outcomes: Counter[str] = Counter()
+    limits = httpx.Limits(max_connections=CONCURRENCY, max_keepalive_connections=CONCURRENCY)
+    async with httpx.AsyncClient(
+        base_url=url, headers={"Authorization": f"Bearer {key}"}, limits=limits, timeout=120
+    ) as client:
+
+        async def one() -> None:
+            try:
+                answer = await client.get("/v1/bearings")
+            except httpx.HTTPError as exc:
+                outcomes[type(exc).__name__] += 1
+            else:
+                outcomes[str(answer.status_code)] += 1
+
+        await asyncio.gather(*(one() for _ in range(total)))
+    return outcomes
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+def test_burst_beyond_the_pool_size_is_served_without_error(
+    live_kind: str, live_server: LiveServer, read_key: str
+) -> None:
+    if live_kind != "sqlite":
+        pytest.skip("the PostgreSQL pool is bounded by the server's connections (service/db.py)")
+    outcomes = asyncio.run(_burst(live_server.url, read_key, total=2 * CONCURRENCY))
+    assert outcomes == Counter({"200": 2 * CONCURRENCY})
