@@ -13,20 +13,18 @@ from pathlib import Path
 
 import numpy as np
 
+from service.readers._npy import _read_header
+
 
 class NpyBlocks:
-    """The samples of a 1-D ``.npy`` file (format 1.0 to 3.0), read on demand."""
+    """The samples of a 1-D ``.npy`` file (format 1.0 or 2.0), read on demand."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         with self.path.open("rb") as f:
-            version = np.lib.format.read_magic(f)
-            if version == (1, 0):
-                shape, _fortran, dtype = np.lib.format.read_array_header_1_0(f)
-            else:
-                shape, _fortran, dtype = np.lib.format.read_array_header_2_0(f)
+            shape, dtype = _read_header(f, "npy", str(self.path))
             self._offset = f.tell()
-        if len(shape) != 1 or dtype.hasobject:
+        if len(shape) != 1:
             raise ValueError(f"{self.path}: not a 1-D numeric array (shape {shape}, {dtype})")
         self.dtype: np.dtype = dtype
         self._n = int(shape[0])
