@@ -8,7 +8,8 @@ whitening
     ``cepstral_prewhiten``: removes discrete lines and the path's colour.
 envelope
     ``EnvelopeSpectrum`` and ``squared_envelope_spectrum`` (full resolution);
-    ``averaged_ses`` (Welch-averaged, known noise statistics) for detection.
+    ``averaged_ses`` (Welch-averaged, known noise statistics, segments holding
+    a burst left out) for detection.
 kurtogram
     ``fast_kurtogram``: Antoni's 1/3-binary tree of spectral kurtosis, guarded
     against narrow deep bands, edge transients and single bursts.

@@ -137,7 +137,9 @@ def averaged_ses(env: BandEnvelope, *, segment_s: float) -> AveragedSES:
 
     Hann window, 50 % overlap, the record's mean removed; ``power`` in
     (signal unit)^4, one-sided "spectrum" scaling (a line of amplitude ``a``
-    in the squared envelope gives ``a^2 / 2``).
+    in the squared envelope gives ``a^2 / 2``). Segments that hold a burst
+    (a level far above the other segments') are left out of the mean and of
+    ``dof`` (``_burst_free_mean``).
     """
     return ses_of_power(
         np.abs(env.envelope) ** 2, fs_hz=env.fs_hz, band_hz=env.band_hz, segment_s=segment_s
@@ -178,14 +180,55 @@ def ses_of_power(
     w, power_scale = _hann_power(nper)
     nfft = nper
     spec = sfft.rfft(segs * w, axis=-1)
-    # |X|^2 summed over segments, in place on the FFT's own output.
+    # |X|^2 per segment, in place on the FFT's own output.
     parts = spec.view(np.float64)
     np.multiply(parts, parts, out=parts)
-    summed = parts.sum(axis=0)
-    power = (summed[0::2] + summed[1::2]) * (power_scale / n_seg)
+    per_seg = parts[:, 0::2] + parts[:, 1::2]
+    mean, n_seg = _burst_free_mean(per_seg)
+    power = mean * power_scale
     freq = np.arange(power.size) * (fs_hz / nfft)
     dof = 2.0 * n_seg / (1.0 + 2.0 * _HANN_OVERLAP_CORR**2) if n_seg > 1 else 2.0
     return AveragedSES(frequency_hz=freq, power=power, dof=dof, band_hz=band_hz)
+
+
+# Hampel identifier: 3 scaled MADs (Hampel 1974; Pearson 2002), the MAD scaled
+# to a normal standard deviation. The log-level spread is floored at 0.05, below
+# the scatter of the median of n noise bins (1.44 / sqrt(n): 5-10 % for the
+# 200-800 bins of a segment), so that a record of near-identical segments does
+# not make every small excess an outlier.
+_HAMPEL_MADS = 3.0
+_MAD_TO_SIGMA = 1.4826
+_MIN_LOG_SPREAD = 0.05
+
+
+def _burst_free_mean(per_seg: np.ndarray) -> tuple[np.ndarray, int]:
+    """Mean over segments (rows) of their periodograms, bursts left out; and the count used.
+
+    A segment's level is the median of its bins above bin 1 (a fault's lines
+    are few, so the median is the floor's). A segment whose log level lies
+    more than ``_HAMPEL_MADS`` scaled median absolute deviations above the
+    segments' median (the Hampel identifier) holds a burst: a knock, a sensor
+    hit, a dropout's edge. Averaged in, it would dominate the mean, whose bins
+    would then scatter like one segment's (``chi2(2)``) at a level the burst
+    sets, not by the ``chi2(dof)`` law the detector assumes: the burst would
+    hide a fault's lines and loosen the false-alarm control. Level changes
+    that many segments share (load-zone and cage modulation, an intermittent
+    ball fault) widen the deviation and stay in.
+    """
+    n_seg, n_bins = per_seg.shape
+    if n_seg < 3 or n_bins < 4:
+        return per_seg.mean(axis=0), n_seg
+    level = np.median(per_seg[:, 2:], axis=1)
+    if not np.all(level > 0.0):
+        return per_seg.mean(axis=0), n_seg
+    log_level = np.log(level)
+    centre = float(np.median(log_level))
+    spread = _MAD_TO_SIGMA * float(np.median(np.abs(log_level - centre)))
+    keep = log_level <= centre + _HAMPEL_MADS * max(spread, _MIN_LOG_SPREAD)
+    n_keep = int(keep.sum())
+    if n_keep == n_seg:
+        return per_seg.mean(axis=0), n_seg
+    return per_seg[keep].mean(axis=0), n_keep
 
 
 # Resample the squared envelope when its rate exceeds 4x the highest frequency

@@ -89,6 +89,30 @@ def test_impulse_train_at_a_shaft_harmonic_is_no_fault(rng) -> None:
     assert d.verdict in ("healthy", "no_call")
 
 
+def _knock(rng, n: int, peak: float) -> np.ndarray:
+    """One knock: 20 ms of a 4.2 kHz ringing at ``peak``, somewhere mid-record."""
+    t = np.arange(int(0.02 * FS)) / FS
+    ring = peak * np.exp(-t / 0.004) * np.sin(2 * np.pi * 4200.0 * t)
+    out = np.zeros(n)
+    start = int(rng.integers(n // 4, 3 * n // 4))
+    out[start : start + ring.size] = ring
+    return out
+
+
+@pytest.mark.parametrize("family", ["outer", "inner", None])
+def test_one_knock_neither_hides_a_fault_nor_makes_one(rng, family: str | None) -> None:
+    # A knock 100 times the record's RMS dominates every averaging segment it
+    # touches; averaged in, it hid a -12 dB inner-race fault in 6 of 6 records.
+    bearing = BEARINGS[0]
+    if family is None:
+        x = rng.standard_normal(int(FS * 10))
+    else:
+        x = _fault_record(rng, bearing, 1797.0, family, snr_db=-12.0)
+    x = x / x.std() + _knock(rng, x.size, 100.0)
+    d = diagnose(x, fs_hz=FS, geometry=get_bearing(bearing), rpm=1797.0, model_matching=False)
+    assert d.verdict == (family or "healthy")
+
+
 @pytest.mark.parametrize("offset", [-0.10, -0.05, 0.05, 0.10])
 def test_nominal_speed_up_to_ten_percent_off(rng, offset: float) -> None:
     bearing = "6205-2RS JEM SKF"

@@ -8,6 +8,7 @@ from bcm_synthetic import impulse_train_record
 
 from model.errors import ParameterError
 from model.signal import EnvelopeSpectrum, cepstral_prewhiten, squared_envelope_spectrum
+from model.signal.envelope import ses_of_power
 
 FS = 12_000.0
 
@@ -76,3 +77,43 @@ def test_ses_rejects_nan_and_2d_samples() -> None:
         squared_envelope_spectrum(x, fs_hz=FS, band_hz=(1, 2))
     with pytest.raises(ParameterError, match="samples"):
         squared_envelope_spectrum(np.ones((2, 100)), fs_hz=FS, band_hz=(1, 2))
+
+
+def _noise_power(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Squared envelope of complex white Gaussian noise: exponential, mean 1."""
+    return np.abs(rng.standard_normal(n) + 1j * rng.standard_normal(n)) ** 2 / 2.0
+
+
+def _scatter_dof(ses) -> float:
+    """Degrees of freedom implied by the scatter of noise-only bins: 2 mean^2 / var."""
+    p = ses.power[2:]
+    return 2.0 * p.mean() ** 2 / p.var()
+
+
+def test_averaged_ses_leaves_out_a_burst_and_keeps_the_noise_law(rng: np.random.Generator) -> None:
+    fs, seg_s = 2_000.0, 0.25
+    clean = _noise_power(rng, int(fs * 20.0))
+    knocked = clean.copy()
+    # One knock: 50 ms a thousand times the noise's power; with 50 % overlap it
+    # falls in three segments of 250 ms.
+    start = int(fs * 9.1)
+    knocked[start : start + 100] *= 1_000.0
+    ref = ses_of_power(clean, fs_hz=fs, band_hz=(0.0, fs), segment_s=seg_s)
+    got = ses_of_power(knocked, fs_hz=fs, band_hz=(0.0, fs), segment_s=seg_s)
+    # The segments the knock touches are left out, no more.
+    per_segment = 2.0 / (1.0 + 2.0 * 0.167**2)
+    assert ref.dof - 3.1 * per_segment < got.dof < ref.dof - 1.9 * per_segment
+    # The bins scatter as the stated dof says (chi2(dof)/dof), the level is the clean one's.
+    assert _scatter_dof(got) == pytest.approx(got.dof, rel=0.25)
+    assert got.power[2:].mean() == pytest.approx(ref.power[2:].mean(), rel=0.05)
+
+
+def test_averaged_ses_keeps_a_level_change_many_segments_share(rng: np.random.Generator) -> None:
+    fs, seg_s = 2_000.0, 0.25
+    n = int(fs * 20.0)
+    # The level swings by 3x over the record (load, speed or an intermittent fault).
+    level = 1.0 + 0.5 * np.sin(2 * np.pi * 0.2 * np.arange(n) / fs)
+    sq = _noise_power(rng, n) * level
+    plain = ses_of_power(_noise_power(rng, n), fs_hz=fs, band_hz=(0.0, fs), segment_s=seg_s)
+    got = ses_of_power(sq, fs_hz=fs, band_hz=(0.0, fs), segment_s=seg_s)
+    assert got.dof == plain.dof
