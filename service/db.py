@@ -32,14 +32,14 @@ def _sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:
     cursor.close()
 
 
-# Sync routes and their dependencies run on AnyIO's 40-thread pool, and a request holds
-# its connection from its first query to the session's teardown, across the waits for
-# a thread in between. So the connections held are bounded by the requests in flight,
-# not by the threads: a bounded pool deadlocks (threads wait for connections held by
-# requests waiting for a thread) once more requests are in flight than it has
-# connections, ending in QueuePool timeouts (measured on SQLite: 100 concurrent GETs
-# pass with 64, 300 time out). PostgreSQL's server caps its connections, so its pool
-# stays bounded (48 + 16): a burst beyond that may still time out there.
+# Sync routes and their dependencies run on AnyIO's 40-thread pool, one call each. A
+# session holds its pooled connection until its transaction ends, so a transaction
+# left open across the waits for a thread between those calls made the connections
+# held bounded by the requests in flight: a bounded pool deadlocked once more requests
+# were in flight than it had connections (300 concurrent GETs: QueuePool timeouts).
+# The key lookup and every route now end their transactions in their own thread
+# (``service.routing``), so at most one connection per request thread is held and the
+# PostgreSQL pool (its server caps connections) is bounded: 48 kept, 16 more in a burst.
 POOL_SIZE = 48
 POOL_OVERFLOW = 16
 # SQLite connections are cheap to open and unbounded in number, so its pool has no

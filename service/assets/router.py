@@ -17,8 +17,9 @@ from service.assets.schemas import (
 )
 from service.auth.deps import ReadPrincipal, WritePrincipal
 from service.deps import SessionDep
+from service.routing import TransactionRoute
 
-router = APIRouter(tags=["assets"])
+router = APIRouter(tags=["assets"], route_class=TransactionRoute)
 
 
 @router.post(

@@ -38,6 +38,10 @@ def get_principal(
             headers={"WWW-Authenticate": _REALM},
         )
     principal = authenticate(session, credentials.credentials)
+    # End the lookup's read transaction here, in this thread: an open one would hold
+    # its pooled connection while the request waits for a thread to run its route
+    # (service.routing).
+    session.commit()
     if principal is None:
         raise Unauthorized(
             "invalid API key (unknown, malformed or revoked)",

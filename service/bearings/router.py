@@ -8,8 +8,9 @@ from service.auth.deps import ReadPrincipal, WritePrincipal
 from service.bearings import service
 from service.bearings.schemas import BearingCreate, BearingList, BearingRead
 from service.deps import SessionDep
+from service.routing import TransactionRoute
 
-router = APIRouter(prefix="/bearings", tags=["bearings"])
+router = APIRouter(prefix="/bearings", tags=["bearings"], route_class=TransactionRoute)
 
 
 @router.get("", response_model=BearingList, summary="List bearings")

@@ -23,8 +23,9 @@ from service.diagnoses.schemas import (
     Verdict,
 )
 from service.problems import problem_responses
+from service.routing import TransactionRoute
 
-router = APIRouter(tags=["diagnoses"])
+router = APIRouter(tags=["diagnoses"], route_class=TransactionRoute)
 
 Limit = Annotated[
     int, Query(ge=1, description="Items per page (capped by the server's max_page_size).")

@@ -16,8 +16,9 @@ from service.records import service
 from service.records.repository import RecordFilters
 from service.records.schemas import RecordMetadata, RecordPage, RecordWithDiagnosis
 from service.records.upload import UploadDep
+from service.routing import TransactionRoute
 
-router = APIRouter(prefix="/records", tags=["records"])
+router = APIRouter(prefix="/records", tags=["records"], route_class=TransactionRoute)
 
 _UPLOAD_DOC = """The body is the record, in one of these forms:
 

@@ -6,10 +6,11 @@ from fastapi import APIRouter, status
 
 from service.auth.deps import WritePrincipal
 from service.deps import SessionDep, SettingsDep, WorkerPoolDep
+from service.routing import TransactionRoute
 from service.simulations import service
 from service.simulations.schemas import SimulationRead, SimulationRequest
 
-router = APIRouter(tags=["simulations"])
+router = APIRouter(tags=["simulations"], route_class=TransactionRoute)
 
 
 @router.post(

@@ -10,10 +10,11 @@ from fastapi.responses import Response
 
 from service.auth.deps import ReadPrincipal
 from service.deps import SessionDep, SettingsDep
+from service.routing import TransactionRoute
 from service.spectra import service
 from service.spectra.schemas import EnvelopeSpectrumRead
 
-router = APIRouter(tags=["spectra"])
+router = APIRouter(tags=["spectra"], route_class=TransactionRoute)
 
 
 class SpectrumQuery:

@@ -9,7 +9,7 @@ import httpx
 import pytest
 from bcm_live import LiveServer
 
-# Well above the 40 request threads and the 64 connections a bounded pool would hold.
+# Well above the 40 request threads and the 64 connections of the PostgreSQL pool.
 CONCURRENCY = 300
 
 
@@ -35,9 +35,7 @@ async def _burst(url: str, key: str, total: int) -> Counter[str]:
 @pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_burst_beyond_the_pool_size_is_served_without_error(
-    live_kind: str, live_server: LiveServer, read_key: str
+    live_server: LiveServer, read_key: str
 ) -> None:
-    if live_kind != "sqlite":
-        pytest.skip("the PostgreSQL pool is bounded by the server's connections (service/db.py)")
     outcomes = asyncio.run(_burst(live_server.url, read_key, total=2 * CONCURRENCY))
     assert outcomes == Counter({"200": 2 * CONCURRENCY})
