@@ -72,3 +72,24 @@ def test_a_route_that_raises_is_rolled_back_by_the_teardown(app, client) -> None
     with session_scope(app.state.engine) as session:
         names = session.scalars(select(Organization.name)).all()
     assert "written then refused" not in names
+
+
+def _api_routes(routes: list) -> list:  # type: ignore[type-arg]
+    """The ``APIRoute`` objects under ``routes``, included routers walked into."""
+    from fastapi.routing import APIRoute
+
+    found = []
+    for route in routes:
+        if isinstance(route, APIRoute):
+            found.append(route)
+        # FastAPI keeps an included router whole (its routes are not copied).
+        inner = getattr(route, "original_router", None) or getattr(route, "router", None)
+        if inner is not None and hasattr(inner, "routes"):
+            found.extend(_api_routes(inner.routes))
+    return found
+
+
+def test_every_api_route_ends_its_transaction_in_its_thread(app) -> None:
+    routes = _api_routes(app.routes)
+    assert len(routes) > 10
+    assert [r.path for r in routes if not isinstance(r, TransactionRoute)] == []
