@@ -113,6 +113,30 @@ def test_one_knock_neither_hides_a_fault_nor_makes_one(rng, family: str | None) 
     assert d.verdict == (family or "healthy")
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "known limit: impacts with almost no slip (0.05 % timing jitter) are discrete "
+        "lines, which cepstral pre-whitening flattens with the machine's own lines; at "
+        "-10 dB the record reads healthy (with 1 % jitter: outer, p ~ 1e-500)"
+    ),
+)
+def test_strictly_periodic_outer_race_impacts_are_detected(rng) -> None:
+    bearing = BEARINGS[0]
+    fr = 1797.0 / 60.0
+    x = impulse_train_record(
+        rng,
+        fs_hz=FS,
+        duration_s=10.0,
+        rate_hz=fault_orders_of(bearing)["outer"] * fr,
+        snr_db=-10.0,
+        jitter=0.0005,
+    )
+    x = x + 0.3 * x.std() * np.sin(2 * np.pi * fr * np.arange(x.size) / FS)
+    d = diagnose(x, fs_hz=FS, geometry=get_bearing(bearing), rpm=1797.0, model_matching=False)
+    assert d.verdict == "outer"
+
+
 @pytest.mark.parametrize("offset", [-0.10, -0.05, 0.05, 0.10])
 def test_nominal_speed_up_to_ten_percent_off(rng, offset: float) -> None:
     bearing = "6205-2RS JEM SKF"
