@@ -6,7 +6,8 @@ warms the server (the first diagnosis builds the signature library), then measur
 
 * ingest + diagnose throughput: 10 s of ``POST /v1/records`` with 12 kHz float32 records
   of 10 s (480 kB raw bodies), from 4 client threads; target >= 20 records/s;
-* ``GET /v1/records/{id}/diagnosis`` latency p50/p99 with 100 concurrent requests;
+* ``GET /v1/records/{id}/diagnosis`` latency p50/p99 with 100 concurrent requests (from 4
+  client processes: one asyncio client is too slow to load the server);
 * peak memory of the server and its diagnosis workers while a 60 s, 48 kHz float32
   record (11.5 MB) is uploaded and diagnosed; target <= 300 MB (the idle figure is
   printed beside it).
@@ -209,6 +210,33 @@ async def _get_latencies(
     return latencies, errors
 
 
+# Client processes the 100 concurrent GETs come from. One asyncio client with 100
+# connections is itself the bottleneck: its requests queue in the client (measured: p99
+# 5.1 s and 110 req/s from one process, while a second client's requests took 6 ms at
+# the same time; from 4 processes: p99 657 ms, 186 req/s, p50 at the Little's-law value
+# of 100 in flight).
+GET_CLIENT_PROCESSES = 4
+
+
+def _get_part(args: tuple[str, str, list[str], int, int]) -> tuple[list[float], Counter[str]]:
+    url, key, ids, concurrency, total = args
+    return asyncio.run(_get_latencies(url, key, ids, concurrency=concurrency, total=total))
+
+
+def get_latencies_from_processes(
+    url: str, key: str, ids: list[str], *, concurrency: int, total: int, processes: int
+) -> tuple[list[float], Counter[str]]:
+    """``_get_latencies`` split over ``processes`` client processes (forked)."""
+    import multiprocessing
+
+    share = [(url, key, ids, concurrency // processes, total // processes)] * processes
+    with multiprocessing.get_context("fork").Pool(processes) as pool:
+        parts = pool.map(_get_part, share)
+    latencies = [x for lat, _ in parts for x in lat]
+    errors: Counter[str] = sum((err for _, err in parts), Counter())
+    return latencies, errors
+
+
 def diagnosis_baseline(body: bytes) -> float:
     """CPU seconds of one diagnosis of ``body`` in this process, signatures cached.
 
@@ -283,13 +311,19 @@ def main(argv: list[str] | None = None) -> int:
         )
 
         started = time.monotonic()
-        latencies, get_errors = asyncio.run(
-            _get_latencies(server.url, key, ids or ["none"], concurrency=100, total=args.gets)
+        latencies, get_errors = get_latencies_from_processes(
+            server.url,
+            key,
+            ids or ["none"],
+            concurrency=100,
+            total=args.gets,
+            processes=GET_CLIENT_PROCESSES,
         )
         get_wall = time.monotonic() - started
         p50, p99 = _percentile(latencies, 50), _percentile(latencies, 99)
         print(
-            f"GET diagnosis, 100 concurrent: {len(latencies)} ok, errors {dict(get_errors)}; "
+            f"GET diagnosis, 100 concurrent ({GET_CLIENT_PROCESSES} client processes): "
+            f"{len(latencies)} ok, errors {dict(get_errors)}; "
             f"p50 {p50 * 1e3:.0f} ms, p99 {p99 * 1e3:.0f} ms, "
             f"{len(latencies) / get_wall:.0f} req/s"
         )
