@@ -40,6 +40,13 @@ def _evaluate(args: argparse.Namespace) -> int:
         return 2
     for error in evaluation.errors:
         print(f"bearing-cm evaluate: {_describe(error)}", file=sys.stderr)
+    for label, count in _labels_outside_vocabulary(evaluation).items():
+        print(
+            f"bearing-cm evaluate: warning: label {label!r} ({count} record(s)) is not one of "
+            f"{', '.join(LABELS)}: it is in the confusion and recall, not in "
+            "accuracy_race_healthy, the false-alarm rate or the size figures",
+            file=sys.stderr,
+        )
     if args.report:
         written = write_report(evaluation, Path(args.report))
         print(f"report: {', '.join(str(p) for p in written)}", file=sys.stderr)
@@ -49,6 +56,17 @@ def _evaluate(args: argparse.Namespace) -> int:
     else:
         _print_summary(evaluation.summary())
     return 1 if evaluation.errors else 0
+
+
+LABELS = ("healthy", "outer", "inner", "ball")
+
+
+def _labels_outside_vocabulary(evaluation: Any) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    for record in evaluation.records:
+        if record.ok and record.label not in LABELS:
+            counts[record.label] = counts.get(record.label, 0) + 1
+    return counts
 
 
 def _describe(error: dict[str, Any]) -> str:

@@ -257,7 +257,9 @@ def _parse_row(
         row=row,
         file=file,
         path=path.resolve(),
-        label=values["label"],
+        # "Outer" and "outer" are one label; other words ("normal", "OR") are kept as
+        # they are (``evaluate`` warns of them on stderr), never mapped by guess.
+        label=values["label"].lower(),
         bearing_model=bearing_model,
         geometry=geometry,
         rpm=rpm,

@@ -81,6 +81,28 @@ def test_cli_names_the_bad_row_on_stderr_and_exits_1(
     assert "records scored: 1" in captured.out
 
 
+def test_labels_are_case_folded_and_unknown_words_kept_and_warned_of(
+    tmp_path: Path, synthetic_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    root = _dataset_with_rows(
+        tmp_path / "labels",
+        synthetic_dir,
+        [
+            f"healthy_a.npz,Healthy,{BEARING},1750,,0,bench",
+            f"inner_a.npz, INNER ,{BEARING},1750,0.5,0,bench",
+            f"healthy_b.npz,normal,{BEARING},1750,,0,bench",
+        ],
+    )
+    evaluation = evaluate_dataset(root, model_matching=False)
+    assert [r["label"] for r in evaluation.to_dict()["records"]] == ["healthy", "inner", "normal"]
+    # "normal" is not guessed to mean healthy: it stays out of the race accuracy.
+    assert set(evaluation.to_dict()["confusion"]) == {"healthy", "inner", "normal"}
+    assert main(["evaluate", str(root), "--no-model-matching"]) == 0
+    err = capsys.readouterr().err
+    assert "warning: label 'normal' (1 record(s)) is not one of healthy, outer, inner, ball" in err
+    assert "'healthy'" not in err and "'inner'" not in err
+
+
 def test_missing_required_header_column_is_a_clear_error(
     tmp_path: Path, synthetic_dir: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
