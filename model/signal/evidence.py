@@ -24,7 +24,8 @@ This module is the contract between the signal analysis and the diagnosis
     ``log10_p`` (log10 of the false-alarm probability, corrected for the search
     over slip, bands and families; 0 = no evidence, -10 = very strong),
     ``significant`` (``log10_p <= log10 FALSE_ALARM_PROBABILITY`` and, without
-    its strongest line, ``<= log10 ROBUST_P``).
+    its strongest line, ``<= log10 ROBUST_P``), ``strongest_term`` (the largest
+    R among the comb's counted terms: the line the robustness check removes).
     Helpers: ``amplitudes()`` shape (K,), ``snr_db()`` shape (K,),
     ``sideband_amplitudes()`` shape (K, 2M).
 
@@ -109,6 +110,7 @@ class FamilyEvidence:
     dof: float
     log10_p: float
     significant: bool
+    strongest_term: float
 
     def amplitudes(self) -> np.ndarray:
         """Line powers at k = 1..K, shape (K,)."""
@@ -295,6 +297,7 @@ class CombFit:
     n_hits: int
     n_terms: int
     log10_p: float
+    strongest_term: float
 
 
 def _comb(
@@ -324,7 +327,7 @@ def _comb(
     if ks.size == 0:
         empty = np.zeros(0, dtype=bool)
         return CombFit(
-            nses, family, f0, modulation_hz, f0, np.arange(1, 1), orders, empty, 0.0, 0, 0, 0.0
+            nses, family, f0, modulation_hz, f0, np.arange(1, 1), orders, empty, 0.0, 0, 0, 0.0, 0.0
         )
     ratio = np.where(coincident, 1.0, nses.ratio[idx])
     stat = ratio.sum(axis=1)
@@ -346,6 +349,7 @@ def _comb(
         n_hits,
         n_terms,
         float(log10_p),
+        float(ratio[best].max()),
     )
 
 
@@ -420,6 +424,7 @@ def comb_evidence(comb: CombFit) -> FamilyEvidence:
         dof=nses.dof,
         log10_p=comb.log10_p,
         significant=False,
+        strongest_term=comb.strongest_term,
     )
     robust = comb.log10_p <= np.log10(FALSE_ALARM_PROBABILITY) and robust_log10_p(ev) <= np.log10(
         ROBUST_P
@@ -446,21 +451,19 @@ def robust_log10_p(ev: FamilyEvidence) -> float:
 
     Evidence that vanishes when one line is removed rests on that line alone
     (a machine line that happens to sit in the search window), so the
-    diagnosis ranks families by this value.
+    diagnosis ranks families by this value. The line removed is the comb's own
+    strongest term (``strongest_term``), replaced by its noise mean. The
+    reported peaks are searched +/- 1 bin around the terms and can be far
+    stronger than any term (a line one bin beside a term, a shaft harmonic's
+    flank): removing one of them instead took away the whole statistic of a
+    comb whose other lines stood 15-20 dB out.
     """
-    ratios = [10.0 ** (h.snr_db / 10.0) for h in ev.harmonics if not h.coincident]
-    ratios += [
-        10.0 ** (s.snr_db / 10.0) for h in ev.harmonics if not h.coincident for s in h.sidebands
-    ]
-    if ev.n_terms < 2 or not ratios or ev.log10_p >= 0.0:
+    if ev.n_terms < 2 or ev.log10_p >= 0.0:
         return 0.0
     shape = ev.n_terms * ev.dof / 2.0
     scale = 2.0 / ev.dof
-    # The strongest reported peak may exceed its comb term (peaks are searched
-    # +/- 1 bin); never remove more than the statistic holds above its floor.
-    drop = min(max(ratios), ev.statistic - (ev.n_terms - 1))
     full = gamma_logsf(ev.statistic, shape, scale)
-    reduced = gamma_logsf(ev.statistic - drop + 1.0, shape, scale)
+    reduced = gamma_logsf(ev.statistic - ev.strongest_term + 1.0, shape, scale)
     # The same search correction as the full statistic.
     correction = ev.log10_p * np.log(10.0) - full
     return float(min(0.0, (reduced + correction) / np.log(10.0)))
@@ -525,4 +528,5 @@ def _empty(family: str, f0: float, mod: float, nses: NormalisedSES) -> FamilyEvi
         dof=nses.dof,
         log10_p=0.0,
         significant=False,
+        strongest_term=0.0,
     )

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from bcm_synthetic import fault_orders_of, impulse_train_record
 
-from model.bearing import get_bearing
+from model.bearing import BearingGeometry, fault_frequencies, get_bearing
 from model.diagnosis import ALGORITHM_VERSION, Diagnosis, diagnose
 from model.errors import ParameterError
 
@@ -111,6 +111,40 @@ def test_one_knock_neither_hides_a_fault_nor_makes_one(rng, family: str | None) 
     x = x / x.std() + _knock(rng, x.size, 100.0)
     d = diagnose(x, fs_hz=FS, geometry=get_bearing(bearing), rpm=1797.0, model_matching=False)
     assert d.verdict == (family or "healthy")
+
+
+def test_strong_inner_race_fault_on_a_6203_at_64_khz_is_called_inner() -> None:
+    # A 6203 at 1500 rpm sampled at 64 kHz for 4 s (a common test-rig set-up), inner
+    # race at 0 dB, nominal speed 3 % high. BPFI = 4.95 f_r sits near 5 f_r, so the
+    # first harmonic's strongest peak lies next to a comb term: the robustness check
+    # once removed that peak and with it the whole comb (2 of these 12 records were no
+    # call); it removes the comb's own strongest term.
+    geometry = BearingGeometry(
+        name="6203 test rig", n_balls=8, ball_diameter_m=6.75e-3, pitch_diameter_m=28.55e-3
+    )
+    fs, fr = 64_000.0, 25.0
+    bpfi = fault_frequencies(geometry, shaft_speed_hz=fr).bpfi_hz
+    verdicts = []
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        x = impulse_train_record(
+            rng,
+            fs_hz=fs,
+            duration_s=4.0,
+            rate_hz=bpfi * 1.005,
+            snr_db=0.0,
+            resonance_hz=3500.0,
+            modulation_hz=fr,
+            modulation_depth=0.8,
+            jitter=0.01,
+        )
+        t = np.arange(x.size) / fs
+        x = x + x.std() * sum(
+            a * np.sin(2 * np.pi * h * fr * t + h) for h, a in ((1, 0.4), (2, 0.2), (3, 0.1))
+        )
+        d = diagnose(x, fs_hz=fs, geometry=geometry, rpm=60 * fr * 1.03, model_matching=False)
+        verdicts.append(d.verdict)
+    assert verdicts == ["inner"] * 12
 
 
 @pytest.mark.xfail(

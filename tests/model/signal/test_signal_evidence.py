@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from bcm_synthetic import impulse_train_record
@@ -9,7 +11,12 @@ from bcm_synthetic import impulse_train_record
 from model.errors import ParameterError
 from model.signal import averaged_ses, normalise_ses, search_family
 from model.signal._filterbank import band_envelope, record_spectrum
-from model.signal.evidence import FALSE_ALARM_PROBABILITY, robust_log10_p
+from model.signal.evidence import (
+    FALSE_ALARM_PROBABILITY,
+    ROBUST_P,
+    gamma_logsf,
+    robust_log10_p,
+)
 
 FS = 12_000.0
 FR = 30.0
@@ -55,6 +62,39 @@ def test_comb_with_slip_is_found_within_one_bin(rng: np.random.Generator) -> Non
         assert abs(line.found_hz - line.harmonic * bpfo) <= nses.resolution_hz
         assert line.snr_db > 3.0
     assert robust_log10_p(ev) < 0.0
+
+
+def test_robustness_removes_the_strongest_term_not_a_stronger_peak_beside_it(
+    rng: np.random.Generator,
+) -> None:
+    # A comb term one bin beside a strong line (a shaft harmonic's flank, the line of
+    # another slip position): its reported peak is searched +/- 1 bin and outweighs the
+    # term, while the comb's other terms stand 15-17 dB out. Removing the peak took the
+    # whole statistic away; removing the term leaves the rest significant.
+    nses = _nses(rng.standard_normal(int(FS * 10)))
+    ev = search_family(nses, family="outer", fault_hz=3.5848 * FR, shaft_speed_hz=FR)
+    terms = [140.0, 50.0, 40.0]
+    lines = tuple(
+        replace(h, snr_db=10 * np.log10(300.0 if h.harmonic == 1 else r))
+        for h, r in zip(ev.harmonics, terms, strict=False)
+    )
+    n, dof = len(terms), ev.dof
+
+    def evidence(statistic: float):  # type: ignore[no-untyped-def]
+        # log10_p as the comb search gives it, for 1000 slip positions searched.
+        log_sf = gamma_logsf(statistic, n * dof / 2.0, 2.0 / dof) + np.log(1000.0)
+        return replace(
+            ev,
+            harmonics=lines,
+            n_terms=n,
+            statistic=statistic,
+            strongest_term=max(terms),
+            log10_p=min(0.0, log_sf / np.log(10.0)),
+        )
+
+    assert robust_log10_p(evidence(sum(terms))) < np.log10(ROBUST_P)
+    # The same comb without its other terms rests on one line.
+    assert robust_log10_p(evidence(terms[0] + n - 1.0)) > np.log10(ROBUST_P)
 
 
 def test_lines_on_shaft_harmonics_do_not_count(rng: np.random.Generator) -> None:
