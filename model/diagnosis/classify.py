@@ -18,6 +18,9 @@ Pipeline
    * a family counts only if its evidence does not rest on one line: with its
      strongest line removed it must still be significant at ``ROBUST_P``;
      lines on a shaft harmonic never count (``search_family``);
+   * a ball comb must rest on lines of its own: recomputed without the terms
+     that fall on a fitted race comb's terms (``_race_comb_explaining_ball``), it
+     must stay significant, or it counts as weak;
    * none significant -> ``healthy``, unless a family failed only the
      one-line check or the record holds fewer than
      ``MIN_REVOLUTIONS_HEALTHY`` revolutions -> ``no_call`` (weak evidence);
@@ -58,6 +61,7 @@ from model.signal.evidence import (
     FALSE_ALARM_PROBABILITY,
     ROBUST_P,
     FamilyEvidence,
+    log10_p_at,
     robust_log10_p,
 )
 from model.signal.source import BlockSource, RecordSource, prepended
@@ -190,6 +194,10 @@ def diagnose(
     n_searches = len(specs) * len(scans)
     sig = {f: _significance(ev, n_searches) for f, ev in evidence.items()}
     scan = scans["whitened"]
+    explaining = _race_comb_explaining_ball(sig, evidence, n_searches, scan.segment_s)
+    if explaining is not None:
+        sig["ball"] = -math.log10(FALSE_ALARM_PROBABILITY) - _BELOW
+        notes.append(f"ball: significant only through lines of the {explaining} race comb")
     matches = _match(evidence, geometry, fr, load_n, signature_store) if model_matching else None
     verdict, conf = _decide(sig, matches, notes)
     n_revs = x.n_samples / fs * fr
@@ -227,6 +235,47 @@ def _significance(ev: FamilyEvidence, n_searches: int) -> float:
     if s >= threshold and -(robust_log10_p(ev) + math.log10(n_searches)) < -math.log10(ROBUST_P):
         return threshold - _BELOW
     return s
+
+
+def _race_comb_explaining_ball(
+    sig: dict[str, float],
+    evidence: dict[str, FamilyEvidence],
+    n_searches: int,
+    segment_s: float,
+) -> str | None:
+    """The race family whose fitted comb holds the lines a significant ball comb rests on.
+
+    The ball comb (2 x BSF harmonics with +/- FTF sidebands) is dense, and a race
+    fault's lines (k BPFO, k BPFI +/- f_r) can fall on its terms: on a ZA-2115 an
+    inner-race fault's BPFI - f_r, BPFI and 2 BPFI - f_r sit within a bin of
+    2 x BSF - FTF, 2 x BSF + FTF and 4 x BSF. A ball call must rest on lines of its
+    own: the ball statistic is recomputed with every term within one SES bin of a
+    term of a race comb that stands out itself (``log10_p <= log10 ROBUST_P``)
+    counted at its noise mean, under the same search correction. ``None`` when the
+    ball comb stays significant (or is not significant to begin with).
+    """
+    threshold = -math.log10(FALSE_ALARM_PROBABILITY)
+    ball = evidence.get("ball")
+    if ball is None or sig.get("ball", 0.0) < threshold or not ball.term_hz:
+        return None
+    f = np.asarray(ball.term_hz)
+    ratios = np.asarray(ball.term_ratios)
+    explained = np.zeros(f.size, dtype=bool)
+    by: dict[str, int] = {}
+    for family in ("outer", "inner"):
+        race = evidence.get(family)
+        if race is None or not race.term_hz or race.log10_p > math.log10(ROBUST_P):
+            continue
+        near = np.min(np.abs(f[:, None] - np.asarray(race.term_hz)[None, :]), axis=1)
+        hit = near <= 1.0 / segment_s
+        by[family] = int((hit & ~explained).sum())
+        explained |= hit
+    if not explained.any():
+        return None
+    log10_p = log10_p_at(ball, float(np.where(explained, 1.0, ratios).sum()))
+    if -(log10_p + math.log10(n_searches)) >= threshold:
+        return None
+    return max(by, key=lambda k: by[k])
 
 
 def _decide(sig: dict[str, float], matches: Any, notes: list[str]) -> tuple[str, float]:

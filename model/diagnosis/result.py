@@ -9,7 +9,7 @@ from typing import Any
 from model.errors import ParameterError
 
 # Bump on any change that can alter a verdict, a confidence or a size.
-ALGORITHM_VERSION = "bcm-diag-1.5.0"
+ALGORITHM_VERSION = "bcm-diag-1.6.0"
 
 VERDICTS = ("healthy", "outer", "inner", "ball", "no_call")
 

@@ -25,7 +25,9 @@ This module is the contract between the signal analysis and the diagnosis
     over slip, bands and families; 0 = no evidence, -10 = very strong),
     ``significant`` (``log10_p <= log10 FALSE_ALARM_PROBABILITY`` and, without
     its strongest line, ``<= log10 ROBUST_P``), ``strongest_term`` (the largest
-    R among the comb's counted terms: the line the robustness check removes).
+    R among the comb's counted terms: the line the robustness check removes),
+    ``term_hz`` and ``term_ratios`` (every term of the fitted comb, harmonic by
+    harmonic, carrier then sidebands, and its R; coincident terms at R = 1).
     Helpers: ``amplitudes()`` shape (K,), ``snr_db()`` shape (K,),
     ``sideband_amplitudes()`` shape (K, 2M).
 
@@ -111,6 +113,8 @@ class FamilyEvidence:
     log10_p: float
     significant: bool
     strongest_term: float
+    term_hz: tuple[float, ...] = ()
+    term_ratios: tuple[float, ...] = ()
 
     def amplitudes(self) -> np.ndarray:
         """Line powers at k = 1..K, shape (K,)."""
@@ -298,6 +302,8 @@ class CombFit:
     n_terms: int
     log10_p: float
     strongest_term: float
+    term_hz: tuple[float, ...] = ()
+    term_ratios: tuple[float, ...] = ()
 
 
 def _comb(
@@ -331,6 +337,12 @@ def _comb(
         )
     ratio = np.where(coincident, 1.0, nses.ratio[idx])
     stat = ratio.sum(axis=1)
+    term_k = np.repeat(ks, orders.size)
+    term_m = np.tile(orders, ks.size)
+
+    def freqs_of(f_star: float) -> np.ndarray:
+        return f_star * term_k + term_m * modulation_hz
+
     best = int(np.argmax(stat))
     n_terms = int(idx.shape[1])
     n_hits = int((nses.detected[idx[best]] & ~coincident[best]).sum())
@@ -350,6 +362,8 @@ def _comb(
         n_terms,
         float(log10_p),
         float(ratio[best].max()),
+        tuple(float(f) for f in freqs_of(grid[best])),
+        tuple(float(r) for r in ratio[best]),
     )
 
 
@@ -425,6 +439,8 @@ def comb_evidence(comb: CombFit) -> FamilyEvidence:
         log10_p=comb.log10_p,
         significant=False,
         strongest_term=comb.strongest_term,
+        term_hz=comb.term_hz,
+        term_ratios=comb.term_ratios,
     )
     robust = comb.log10_p <= np.log10(FALSE_ALARM_PROBABILITY) and robust_log10_p(ev) <= np.log10(
         ROBUST_P
@@ -460,13 +476,20 @@ def robust_log10_p(ev: FamilyEvidence) -> float:
     """
     if ev.n_terms < 2 or ev.log10_p >= 0.0:
         return 0.0
+    return log10_p_at(ev, ev.statistic - ev.strongest_term + 1.0)
+
+
+def log10_p_at(ev: FamilyEvidence, statistic: float) -> float:
+    """``log10_p`` that ``ev`` would have with comb statistic ``statistic``.
+
+    The same noise law (``Gamma(n_terms dof / 2, 2 / dof)``) and the same search
+    correction as ``ev.log10_p``: for the statistic with some terms counted at
+    their noise mean instead (robustness, lines another comb explains).
+    """
     shape = ev.n_terms * ev.dof / 2.0
     scale = 2.0 / ev.dof
-    full = gamma_logsf(ev.statistic, shape, scale)
-    reduced = gamma_logsf(ev.statistic - ev.strongest_term + 1.0, shape, scale)
-    # The same search correction as the full statistic.
-    correction = ev.log10_p * np.log(10.0) - full
-    return float(min(0.0, (reduced + correction) / np.log(10.0)))
+    correction = ev.log10_p * np.log(10.0) - gamma_logsf(ev.statistic, shape, scale)
+    return float(min(0.0, (gamma_logsf(statistic, shape, scale) + correction) / np.log(10.0)))
 
 
 def _lines(

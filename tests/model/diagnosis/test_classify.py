@@ -51,6 +51,29 @@ def test_impulse_train_in_noise_is_diagnosed(rng, bearing: str, rpm: float, fami
 
 
 @pytest.mark.parametrize("bearing", BEARINGS)
+@pytest.mark.parametrize("rpm", [900.0, 1800.0])
+def test_ball_fault_in_noise_is_diagnosed(rng, bearing: str, rpm: float) -> None:
+    # Impacts at 2 x BSF (a ball strikes both races once per spin), modulated at the
+    # cage rate, 10 dB below the noise, with shaft lines.
+    fr = rpm / 60.0
+    orders = fault_orders_of(bearing)
+    x = impulse_train_record(
+        rng,
+        fs_hz=FS,
+        duration_s=10.0,
+        rate_hz=orders["ball"] * fr * 0.99,
+        snr_db=-10.0,
+        modulation_hz=orders["ftf"] * fr,
+        modulation_depth=0.8,
+        jitter=0.01,
+    )
+    t = np.arange(x.size) / FS
+    x = x + x.std() * (0.3 * np.sin(2 * np.pi * fr * t) + 0.15 * np.sin(4 * np.pi * fr * t))
+    d = diagnose(x, fs_hz=FS, geometry=get_bearing(bearing), rpm=rpm, model_matching=False)
+    assert d.verdict == "ball"
+
+
+@pytest.mark.parametrize("bearing", BEARINGS)
 def test_plain_noise_is_healthy(rng, bearing: str) -> None:
     d = diagnose(
         rng.standard_normal(int(FS * 10)),

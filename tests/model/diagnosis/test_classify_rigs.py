@@ -49,7 +49,7 @@ RIGS = {
 SEEDS = range(3)
 
 
-def _record(rig: str, family: str, seed: int) -> tuple[np.ndarray, float]:
+def _record(rig: str, family: str, seed: int, snr_db: float = -6.0) -> tuple[np.ndarray, float]:
     geometry, fs, duration, fr = RIGS[rig]
     ff = fault_frequencies(geometry, shaft_speed_hz=fr)
     rate = {"outer": ff.bpfo_hz * 0.99, "inner": ff.bpfi_hz * 1.005}.get(family, ff.bpfo_hz)
@@ -58,7 +58,7 @@ def _record(rig: str, family: str, seed: int) -> tuple[np.ndarray, float]:
         fs_hz=fs,
         duration_s=duration,
         rate_hz=rate,
-        snr_db=-80.0 if family == "healthy" else -6.0,
+        snr_db=-80.0 if family == "healthy" else snr_db,
         resonance_hz=3500.0,
         modulation_hz=fr if family == "inner" else 0.0,
         modulation_depth=0.8,
@@ -103,3 +103,15 @@ def test_ims_set_up_stays_healthy() -> None:
 @pytest.mark.parametrize("family", ["outer", "inner"])
 def test_ims_set_up_faults_are_diagnosed(family: str) -> None:
     assert _verdicts("ims", family) == [family] * len(SEEDS)
+
+
+@pytest.mark.slow
+def test_ims_inner_race_lines_on_the_ball_comb_are_not_a_ball_fault() -> None:
+    # ZA-2115: BPFI - f_r, BPFI and 2 BPFI - f_r fall within a bin of 2 x BSF - FTF,
+    # 2 x BSF + FTF and 4 x BSF; with BPFI's first harmonic lost to 9 f_r, a strong
+    # inner-race record (+6 dB) was called ball at p ~ 1e-58.
+    geometry, _fs, _duration, fr = RIGS["ims"]
+    x, fs = _record("ims", "inner", seed=0, snr_db=6.0)
+    d = diagnose(x, fs_hz=fs, geometry=geometry, rpm=60.0 * fr * 1.03, model_matching=False)
+    assert d.verdict in ("inner", "no_call")
+    assert any("lines of the inner race comb" in n for n in d.notes)
