@@ -199,7 +199,7 @@ def diagnose(
         sig["ball"] = -math.log10(FALSE_ALARM_PROBABILITY) - _BELOW
         notes.append(f"ball: significant only through lines of the {explaining} race comb")
     matches = _match(evidence, geometry, fr, load_n, signature_store) if model_matching else None
-    verdict, conf = _decide(sig, matches, notes)
+    verdict, conf = _decide(sig, matches, notes, explained=explaining is not None)
     n_revs = x.n_samples / fs * fr
     if verdict == "healthy" and n_revs < MIN_REVOLUTIONS_HEALTHY:
         # Absence of evidence in a few revolutions is no evidence of health.
@@ -278,14 +278,19 @@ def _race_comb_explaining_ball(
     return max(by, key=lambda k: by[k])
 
 
-def _decide(sig: dict[str, float], matches: Any, notes: list[str]) -> tuple[str, float]:
+def _decide(
+    sig: dict[str, float], matches: Any, notes: list[str], *, explained: bool = False
+) -> tuple[str, float]:
+    """Verdict and confidence; ``explained``: ball is weak through a race comb's lines."""
     threshold = -math.log10(FALSE_ALARM_PROBABILITY)
     ranked = sorted(sig.items(), key=lambda kv: kv[1], reverse=True)
     (best, s1), (second, s2) = ranked[0], ranked[1]
     if s1 < threshold:
         weak = [f for f, v in sig.items() if v == threshold - _BELOW]
+        one_line = [f for f in weak if not (explained and f == "ball")]
+        if one_line:
+            notes.append(f"{', '.join(one_line)}: significant only through one line")
         if weak:
-            notes.append(f"{', '.join(weak)}: significant only through one line")
             return "no_call", 0.5
         return "healthy", 1.0 - 10.0 ** (-(threshold - s1))
     p_win = 10.0 ** (-s1)
