@@ -112,9 +112,13 @@ class FamilyEvidence:
     dof: float
     log10_p: float
     significant: bool
-    strongest_term: float
     term_hz: tuple[float, ...] = ()
     term_ratios: tuple[float, ...] = ()
+
+    @property
+    def strongest_term(self) -> float:
+        """The largest R among the comb's counted terms (0 without terms)."""
+        return max(self.term_ratios, default=0.0)
 
     def amplitudes(self) -> np.ndarray:
         """Line powers at k = 1..K, shape (K,)."""
@@ -301,9 +305,7 @@ class CombFit:
     n_hits: int
     n_terms: int
     log10_p: float
-    strongest_term: float
-    term_hz: tuple[float, ...] = ()
-    term_ratios: tuple[float, ...] = ()
+    term_ratios: np.ndarray  # R of every term at f_star, coincident ones at 1
 
 
 def _comb(
@@ -333,16 +335,22 @@ def _comb(
     if ks.size == 0:
         empty = np.zeros(0, dtype=bool)
         return CombFit(
-            nses, family, f0, modulation_hz, f0, np.arange(1, 1), orders, empty, 0.0, 0, 0, 0.0, 0.0
+            nses,
+            family,
+            f0,
+            modulation_hz,
+            f0,
+            np.arange(1, 1),
+            orders,
+            empty,
+            0.0,
+            0,
+            0,
+            0.0,
+            np.zeros(0),
         )
     ratio = np.where(coincident, 1.0, nses.ratio[idx])
     stat = ratio.sum(axis=1)
-    term_k = np.repeat(ks, orders.size)
-    term_m = np.tile(orders, ks.size)
-
-    def freqs_of(f_star: float) -> np.ndarray:
-        return f_star * term_k + term_m * modulation_hz
-
     best = int(np.argmax(stat))
     n_terms = int(idx.shape[1])
     n_hits = int((nses.detected[idx[best]] & ~coincident[best]).sum())
@@ -361,9 +369,7 @@ def _comb(
         n_hits,
         n_terms,
         float(log10_p),
-        float(ratio[best].max()),
-        tuple(float(f) for f in freqs_of(grid[best])),
-        tuple(float(r) for r in ratio[best]),
+        ratio[best],
     )
 
 
@@ -394,12 +400,9 @@ def _comb_layout(
         none = np.zeros((0, 0), dtype=int)
         return np.arange(1, 1), orders, np.zeros(0), none, none.astype(bool), 0
     ks = np.arange(1, k_max + 1)
-    # Terms: every (harmonic, order) pair; shape (T,)
-    term_k = np.repeat(ks, orders.size)
-    term_m = np.tile(orders, k_max)
     step = df / (2.0 * k_max)
     grid = np.arange(f0 * (1 - slip_tolerance), f0 * (1 + slip_tolerance) + step, step)
-    freqs = grid[:, None] * term_k[None, :] + term_m[None, :] * modulation_hz
+    freqs = _term_hz(grid[:, None], ks, orders, modulation_hz)
     idx = np.clip(np.rint(freqs / df).astype(int), 0, n_bins - 1)
     # Coincident with a shaft harmonic: counted at its noise mean (a shaft line
     # is no evidence of a fault).
@@ -409,6 +412,16 @@ def _comb_layout(
     for a in (ks, orders, grid, idx, coincident):
         a.setflags(write=False)
     return ks, orders, grid, idx, coincident, n_grid
+
+
+def _term_hz(
+    f_star: float | np.ndarray, ks: np.ndarray, orders: np.ndarray, modulation_hz: float
+) -> np.ndarray:
+    """Frequency of every (harmonic, order) term, harmonic by harmonic: ``k f* + m f_mod``.
+
+    ``f_star`` may be a column of slip positions (one row of terms each).
+    """
+    return f_star * np.repeat(ks, orders.size) + np.tile(orders, ks.size) * modulation_hz
 
 
 def comb_evidence(comb: CombFit) -> FamilyEvidence:
@@ -438,9 +451,8 @@ def comb_evidence(comb: CombFit) -> FamilyEvidence:
         dof=nses.dof,
         log10_p=comb.log10_p,
         significant=False,
-        strongest_term=comb.strongest_term,
-        term_hz=comb.term_hz,
-        term_ratios=comb.term_ratios,
+        term_hz=tuple(_term_hz(comb.f_star, comb.ks, comb.orders, comb.modulation_hz).tolist()),
+        term_ratios=tuple(comb.term_ratios.tolist()),
     )
     robust = comb.log10_p <= np.log10(FALSE_ALARM_PROBABILITY) and robust_log10_p(ev) <= np.log10(
         ROBUST_P
@@ -551,5 +563,4 @@ def _empty(family: str, f0: float, mod: float, nses: NormalisedSES) -> FamilyEvi
         dof=nses.dof,
         log10_p=0.0,
         significant=False,
-        strongest_term=0.0,
     )

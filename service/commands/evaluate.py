@@ -40,13 +40,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         return 2
     for error in evaluation.errors:
         print(f"bearing-cm evaluate: {_describe(error)}", file=sys.stderr)
-    for label, count in _labels_outside_vocabulary(evaluation).items():
-        print(
-            f"bearing-cm evaluate: warning: label {label!r} ({count} record(s)) is not one of "
-            f"{', '.join(LABELS)}: it is in the confusion and recall, not in "
-            "accuracy_race_healthy, the false-alarm rate or the size figures",
-            file=sys.stderr,
-        )
+    _warn_of_labels_outside_vocabulary(evaluation)
     if args.report:
         written = write_report(evaluation, Path(args.report))
         print(f"report: {', '.join(str(p) for p in written)}", file=sys.stderr)
@@ -58,15 +52,19 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 1 if evaluation.errors else 0
 
 
-LABELS = ("healthy", "outer", "inner", "ball")
+def _warn_of_labels_outside_vocabulary(evaluation: Any) -> None:
+    from collections import Counter
 
+    from service.evaluation.metrics import LABELS
 
-def _labels_outside_vocabulary(evaluation: Any) -> dict[str, int]:
-    counts: dict[str, int] = {}
-    for record in evaluation.records:
-        if record.ok and record.label not in LABELS:
-            counts[record.label] = counts.get(record.label, 0) + 1
-    return counts
+    counts = Counter(r.label for r in evaluation.records if r.ok and r.label not in LABELS)
+    for label, count in counts.items():
+        print(
+            f"bearing-cm evaluate: warning: label {label!r} ({count} record(s)) is not one of "
+            f"{', '.join(LABELS)}: it is in the confusion and recall, not in "
+            "accuracy_race_healthy, the false-alarm rate or the size figures",
+            file=sys.stderr,
+        )
 
 
 def _describe(error: dict[str, Any]) -> str:

@@ -30,6 +30,8 @@ from service.evaluation.runner import RecordResult
 VERDICTS = ("healthy", "outer", "inner", "ball", "no_call")
 FAULTS = ("outer", "inner", "ball")
 RACE_HEALTHY = ("healthy", "outer", "inner")
+# The labels the figures know; any other manifest label is scored as its own class.
+LABELS = ("healthy", *FAULTS)
 
 
 @dataclass(frozen=True)

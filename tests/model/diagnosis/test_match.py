@@ -96,7 +96,6 @@ def _synthetic_inner(geometry, sideband_db: float) -> FamilyEvidence:  # type: i
         log10_p=-50.0,
         significant=True,
         n_hits=12,
-        strongest_term=100.0,
     )
     # Only the fields this version of the evidence contract has.
     names = {f.name for f in dataclasses.fields(FamilyEvidence)}
@@ -160,7 +159,6 @@ def _synthetic_outer(geometry) -> FamilyEvidence:  # type: ignore[no-untyped-def
         log10_p=-50.0,
         significant=True,
         n_hits=3,
-        strongest_term=100.0,
     )
     names = {f.name for f in dataclasses.fields(FamilyEvidence)}
     return FamilyEvidence(**{k: v for k, v in values.items() if k in names})

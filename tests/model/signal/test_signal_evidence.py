@@ -88,7 +88,7 @@ def test_robustness_removes_the_strongest_term_not_a_stronger_peak_beside_it(
             harmonics=lines,
             n_terms=n,
             statistic=statistic,
-            strongest_term=max(terms),
+            term_ratios=tuple(terms),
             log10_p=min(0.0, log_sf / np.log(10.0)),
         )
 
