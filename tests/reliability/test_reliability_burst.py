@@ -22,7 +22,15 @@ async def _burst(url: str, key: str, total: int) -> Counter[str]:
 
         async def one() -> None:
             try:
-                answer = await client.get("/v1/bearings")
+                try:
+                    answer = await client.get("/v1/bearings")
+                except httpx.RemoteProtocolError:
+                    # A kept-alive connection the server closed as the request went out
+                    # (its idle timeout racing the reuse; once in 600 on a loaded CI
+                    # machine): no response was given, and an idempotent GET is sent
+                    # again, as RFC 9112 9.3.1 allows. Failures of the request itself
+                    # (500s, timeouts, resets mid-response) still count.
+                    answer = await client.get("/v1/bearings")
             except httpx.HTTPError as exc:
                 outcomes[type(exc).__name__] += 1
             else:
