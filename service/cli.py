@@ -94,6 +94,7 @@ _COMMAND_MODULES: tuple[str, ...] = (
     "service.commands.evaluate",
     "service.commands.simulate",
     "service.commands.diagnose",
+    "service.commands.calibrate",
 )
 
 

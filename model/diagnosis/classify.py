@@ -46,32 +46,53 @@ synthetic records only (not calibrated on real data).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from model.bearing import fault_frequencies
+from model.diagnosis.calibration import calibrated_confidence
 from model.diagnosis.result import ALGORITHM_VERSION, Diagnosis, EvidenceLine
 from model.errors import ParameterError
 from model.signal._filterbank import whitened_spectrum
 from model.signal._validate import positive
-from model.signal.bandselect import BandScan, FamilySpec, record_blocks, scan_spectrum
+from model.signal.bandselect import (
+    BandScan,
+    FamilySpec,
+    record_blocks,
+    required_band_hz,
+    scan_spectrum,
+    segment_length_s,
+)
 from model.signal.evidence import (
     DEFAULT_SLIP_TOLERANCE,
     FALSE_ALARM_PROBABILITY,
     ROBUST_P,
     FamilyEvidence,
+    carrier_log10_p,
+    decoy_rank,
+    line_on_shaft_harmonic,
     log10_p_at,
     robust_log10_p,
+)
+from model.signal.quality import (
+    LOW_BAND_ENERGY_SHARE,
+    QualityMonitor,
+    RecordQuality,
+    band_energy_share,
 )
 from model.signal.source import BlockSource, RecordSource, prepended
 from model.signal.speed import SpeedEstimate, refine_from_spectrum
 
+_THRESHOLD = -math.log10(FALSE_ALARM_PROBABILITY)
+# A family counts only if at most this share of decoy combs (``decoy_rank``)
+# stands out as much: the exchangeability p-value of the fault comb among combs
+# of the same shape at other orders of the same spectrum.
+DECOY_P = 0.05
 # Decades of false-alarm probability by which the winner must lead a second
 # significant family (a likelihood ratio of 10, "substantial" on Jeffreys' scale).
 MARGIN_DECADES = 1.0
-# A family that fails that check is reported just below the threshold.
-_BELOW = 1e-6
 # Match-score ratio that lets model matching settle a contradictory case.
 MATCH_RATIO = 2.0
 # Harmonics per comb. The unmodulated outer-race comb takes up to 6 (the
@@ -154,6 +175,12 @@ def diagnose(
         raise ParameterError(f"model_matching must be a bool, got {model_matching!r}")
 
     notes: list[str] = []
+    monitor = QualityMonitor(fs_hz=fs)
+    dead = _dead_record(x, fs, monitor)
+    if dead is not None:
+        ff0 = fault_frequencies(geometry, shaft_speed_hz=nominal_hz)
+        return _unscanned(dead, _nominal(nominal_hz, SPEED_SEARCH_FRACTION), ff0, notes)
+    x.observers.append(monitor)
     n_blocks, raws = record_blocks(
         x, fs_hz=fs, shaft_speed_hz=nominal_hz, max_samples=MAX_BLOCK_SAMPLES
     )
@@ -175,70 +202,253 @@ def diagnose(
         FamilySpec("inner", ff.bpfi_hz, fr, N_HARMONICS_MODULATED, 1),
         FamilySpec("ball", 2.0 * ff.bsf_hz, ff.ftf_hz, N_HARMONICS_MODULATED, 1),
     )
-    # Only the whitened record: the raw one's discrete machine lines beat with
-    # each other into envelope lines the noise law does not know (checked: the
-    # raw view raised false alarms on healthy records).
-    whitened = map(whitened_spectrum, prepended(raw, raws))
-    del raw  # freed once the scan has moved past the first block
-    scans = {
-        "whitened": scan_spectrum(
-            whitened,
+    seg_s = segment_length_s(x.n_samples / fs, fr)
+    need_hz = required_band_hz(specs, slip_tolerance=tol, segment_s=seg_s)
+    if need_hz > fs / 2:
+        # no band to demodulate: read the rest for the sample checks, then say so
+        for block in raws:
+            del block
+        quality = monitor.result().with_flag("fs_too_low", required_fs_hz=2.0 * need_hz)
+        return _unscanned(quality, speed, ff, notes)
+    energy_share = band_energy_share(
+        np.abs(raw.bins) ** 2, np.arange(raw.bins.size) * raw.resolution_hz, need_hz
+    )
+
+    # The whitened record first (cepstral pre-whitening flattens the machine's
+    # discrete lines); the raw record only when no family counts there: strictly
+    # periodic impacts are discrete lines too, and the whitening flattens them with
+    # the machine's (the decoy test keeps the raw view's beats between machine
+    # lines from making a call).
+    def scan_of(blocks: Any) -> BandScan:
+        return scan_spectrum(
+            blocks,
             families=specs,
             shaft_speed_hz=fr,
             slip_tolerance=tol,
             duration_s=x.n_samples / fs,
         )
-    }
-    evidence, view_of = _best_per_family(scans)
-    # Bonferroni over the families (and views) as well.
-    n_searches = len(specs) * len(scans)
-    sig = {f: _significance(ev, n_searches) for f, ev in evidence.items()}
-    scan = scans["whitened"]
-    explaining = _race_comb_explaining_ball(sig, evidence, n_searches, scan.segment_s)
-    if explaining is not None:
-        sig["ball"] = -math.log10(FALSE_ALARM_PROBABILITY) - _BELOW
-        notes.append(f"ball: significant only through lines of the {explaining} race comb")
+
+    whitened = map(whitened_spectrum, prepended(raw, raws))
+    del raw  # freed once the scan has moved past the first block
+    scan = scan_of(whitened)
+    quality = monitor.result()
+    x.observers.remove(monitor)
+    if energy_share < LOW_BAND_ENERGY_SHARE and quality.ok:
+        quality = quality.with_flag("low_band_energy", band_energy_share=energy_share)
+    if not speed.refined:
+        quality = quality.with_flag("speed_unconfirmed")
+    view = _weigh(scan, specs, fr, tol)
+    if quality.ok and not any(f not in view.weak for f in view.counted):
+        _n, raw_blocks = record_blocks(
+            x, fs_hz=fs, shaft_speed_hz=nominal_hz, max_samples=MAX_BLOCK_SAMPLES
+        )
+        raw_scan = scan_of(raw_blocks)
+        raw_view = _weigh(raw_scan, specs, fr, tol)
+        if any(f not in raw_view.weak for f in raw_view.counted):
+            notes.append("the raw record's envelope holds what the whitened one does not")
+            scan, view = raw_scan, raw_view
+    evidence, sig, weak, decoy_p = scan.evidence, view.sig, view.weak, view.decoy_p
+    blind = _indistinguishable(specs, speed, tol, scan.segment_s)
+    for family, fit in scan.fits.items():
+        on = line_on_shaft_harmonic(fit.nses, fault_hz=fit.fault_hz, slip_tolerance=tol)
+        if on is not None and family not in blind and sig[family] < _THRESHOLD:
+            blind[family] = (
+                f"the strongest line of its search window, at {on:.2f} Hz, sits on shaft "
+                f"harmonic {round(on / fr)}: this record cannot tell them apart, so that "
+                "family's absence says nothing"
+            )
+    for family, why in blind.items():
+        weak.setdefault(family, why)
+    notes.extend(f"{family}: {why}" for family, why in weak.items())
     matches = _match(evidence, geometry, fr, load_n, signature_store) if model_matching else None
-    verdict, conf = _decide(sig, matches, notes, explained=explaining is not None)
+    verdict = _decide(sig, weak, matches, notes)
     n_revs = x.n_samples / fs * fr
     if verdict == "healthy" and n_revs < MIN_REVOLUTIONS_HEALTHY:
         # Absence of evidence in a few revolutions is no evidence of health.
         notes.append(f"record holds {n_revs:.1f} revolutions: too short for a healthy verdict")
-        verdict, conf = "no_call", 0.5
-    if verdict in evidence:
-        notes.append(f"{verdict} evidence from the {view_of[verdict]} record")
-    return _assemble(verdict, conf, speed, ff, scan, evidence, sig, matches, model_matching, notes)
+        verdict = "no_call"
+    if not quality.ok:
+        notes.append(quality.message)
+        verdict = "no_call"
+    conf = calibrated_confidence(
+        verdict,
+        {f: v for f, v in sig.items() if f not in weak},
+        speed_refined=speed.refined,
+        n_revolutions=n_revs,
+        decoy_p=decoy_p.get(verdict, 1.0),
+    )
+    return _assemble(
+        verdict,
+        conf,
+        speed,
+        ff,
+        scan,
+        evidence,
+        sig,
+        weak,
+        decoy_p,
+        matches,
+        model_matching,
+        notes,
+        quality,
+    )
 
 
-def _best_per_family(
-    scans: dict[str, BandScan],
-) -> tuple[dict[str, FamilyEvidence], dict[str, str]]:
-    best: dict[str, FamilyEvidence] = {}
-    view_of: dict[str, str] = {}
-    for view, scan in scans.items():
-        for fam, ev in scan.evidence.items():
-            cur = best.get(fam)
-            if cur is None or (ev.log10_p, -ev.statistic) < (cur.log10_p, -cur.statistic):
-                best[fam] = ev
-                view_of[fam] = view
-    return best, view_of
+# Flags of samples that no spectrum can be made of (checked before any FFT).
+_DEAD = frozenset({"flat_line", "dc_only", "extreme_values"})
 
 
-def _significance(ev: FamilyEvidence, n_searches: int) -> float:
-    """-log10 of the family's false-alarm probability over all searches.
+def _dead_record(x: RecordSource, fs: float, monitor: QualityMonitor) -> RecordQuality | None:
+    """The quality of a record whose first block is dead (every sample then read), or None.
 
-    Capped just below the threshold unless the evidence survives losing its
-    strongest line (``robust_log10_p`` at ``ROBUST_P``): one line is no call.
+    A flat, constant or overflowed record is told by its first block; it is read
+    whole through ``monitor`` (nothing else) so that its flags cover every sample.
     """
-    s = max(-(ev.log10_p + math.log10(n_searches)), 0.0)
-    threshold = -math.log10(FALSE_ALARM_PROBABILITY)
-    if s >= threshold and -(robust_log10_p(ev) + math.log10(n_searches)) < -math.log10(ROBUST_P):
-        return threshold - _BELOW
-    return s
+    probe = QualityMonitor(fs_hz=fs)
+    first = min(x.n_samples, MAX_BLOCK_SAMPLES)
+    probe(x.block(0, first))
+    if not set(probe.result().flags) & _DEAD:
+        return None
+    for start in range(0, x.n_samples, MAX_BLOCK_SAMPLES):
+        monitor(x.block(start, min(start + MAX_BLOCK_SAMPLES, x.n_samples)))
+    return monitor.result()
+
+
+def _nominal(nominal_hz: float, search_fraction: float) -> SpeedEstimate:
+    """The nominal speed as an unconfirmed estimate (uniform over the search range)."""
+    return SpeedEstimate(
+        shaft_speed_hz=nominal_hz,
+        uncertainty_hz=nominal_hz * search_fraction / math.sqrt(3.0),
+        nominal_hz=nominal_hz,
+        refined=False,
+        n_harmonics_found=0,
+    )
+
+
+def _unscanned(
+    quality: RecordQuality, speed: SpeedEstimate, ff: Any, notes: list[str]
+) -> Diagnosis:
+    """The ``no_call`` of a record that could not be scanned at all."""
+    notes.append(quality.message)
+    return Diagnosis(
+        verdict="no_call",
+        confidence=0.0,
+        shaft_speed_hz=speed.shaft_speed_hz,
+        band_hz=(0.0, 0.0),
+        fault_frequencies_hz={
+            "ftf_hz": ff.ftf_hz,
+            "bpfo_hz": ff.bpfo_hz,
+            "bpfi_hz": ff.bpfi_hz,
+            "bsf_hz": ff.bsf_hz,
+        },
+        evidence=(),
+        signature_match={},
+        size_mm=None,
+        size_interval_mm=None,
+        shaft_speed_uncertainty_hz=speed.uncertainty_hz,
+        speed_refined=speed.refined,
+        notes=tuple(notes),
+        quality=quality,
+    )
+
+
+# Views of the record searched (whitened, raw): the Bonferroni correction counts them.
+_N_VIEWS = 2
+
+
+@dataclass(frozen=True)
+class _View:
+    """What one scan's families weigh: significance, the weak ones and why, decoy p."""
+
+    sig: dict[str, float]
+    weak: dict[str, str]
+    decoy_p: dict[str, float]
+
+    @property
+    def counted(self) -> list[str]:
+        """Families significant by their lines (weak ones included)."""
+        return [f for f, v in self.sig.items() if v >= _THRESHOLD]
+
+
+def _weigh(scan: BandScan, specs: tuple[FamilySpec, ...], fr: float, tol: float) -> _View:
+    """Each family's significance over all searches, and why a significant one is weak."""
+    n_searches = len(specs) * _N_VIEWS
+    evidence = scan.evidence
+    sig = {f: max(-(ev.log10_p + math.log10(n_searches)), 0.0) for f, ev in evidence.items()}
+    weak: dict[str, str] = {}
+    decoy_p: dict[str, float] = {}
+    for family, ev in evidence.items():
+        if sig[family] < _THRESHOLD:
+            continue
+        reason = _weakness(ev, n_searches)
+        if reason is None:
+            p_d, n_d = decoy_rank(
+                scan.fits[family],
+                shaft_speed_hz=fr,
+                slip_tolerance=tol,
+                avoid_hz=tuple(sp.fault_hz for sp in specs),
+            )
+            decoy_p[family] = p_d
+            if p_d > DECOY_P:
+                reason = (
+                    f"its comb stands out no more than decoy combs of the same shape at "
+                    f"other orders of this spectrum (decoy p = {p_d:.2f} of {n_d}): machine lines"
+                )
+        if reason is not None:
+            weak[family] = reason
+    explaining = _race_comb_explaining_ball(sig, weak, evidence, n_searches, scan.segment_s)
+    if explaining is not None:
+        weak["ball"] = f"significant only through lines of the {explaining} race comb"
+    return _View(sig=sig, weak=weak, decoy_p=decoy_p)
+
+
+def _weakness(ev: FamilyEvidence, n_searches: int) -> str | None:
+    """Why a significant family cannot be called on its own lines, or None.
+
+    One line is no call (``robust_log10_p`` at ``ROBUST_P``), nor are sidebands
+    without their carriers (``carrier_log10_p`` at ``ROBUST_P``).
+    """
+    robust = -math.log10(ROBUST_P)
+    if -(robust_log10_p(ev) + math.log10(n_searches)) < robust:
+        return "significant only through one line"
+    if -(carrier_log10_p(ev) + math.log10(n_searches)) < robust:
+        return (
+            "sidebands stand out without their carriers "
+            "(machine lines at +/- the modulation, not that defect's signature)"
+        )
+    return None
+
+
+def _indistinguishable(
+    specs: tuple[FamilySpec, ...], speed: SpeedEstimate, tol: float, segment_s: float
+) -> dict[str, str]:
+    """Families whose fault frequency the record cannot tell from a shaft harmonic.
+
+    When the whole slip window of the fundamental, ``f (1 +/- tol)``, lies within
+    1.5 SES bins (plus twice that harmonic's uncertainty, when a shaft line
+    confirmed the speed) of ``m f_r``, the fault's lines fall on the shaft line's
+    bins, which never count: that family cannot be called from this record, and
+    its absence says nothing.
+    """
+    out = {}
+    fr = speed.shaft_speed_hz
+    df = 1.0 / segment_s
+    for sp in specs:
+        m = round(sp.fault_hz / fr)
+        gap = abs(sp.fault_hz - m * fr)
+        u = speed.uncertainty_hz if speed.refined else 0.0
+        if m >= 1 and gap + tol * sp.fault_hz <= 1.5 * df + 2.0 * m * u:
+            out[sp.family] = (
+                f"its frequency {sp.fault_hz:.2f} Hz ({sp.fault_hz / fr:.3f} x) lies "
+                f"{gap:.2f} Hz from shaft harmonic {m} with {df:.2f} Hz bins: this record "
+                "cannot tell them apart, so that family cannot be called from it"
+            )
+    return out
 
 
 def _race_comb_explaining_ball(
     sig: dict[str, float],
+    weak: dict[str, str],
     evidence: dict[str, FamilyEvidence],
     n_searches: int,
     segment_s: float,
@@ -254,12 +464,12 @@ def _race_comb_explaining_ball(
     counted at its noise mean, under the same search correction. ``None`` when the
     ball comb stays significant (or is not significant to begin with).
     """
-    threshold = -math.log10(FALSE_ALARM_PROBABILITY)
+    threshold = _THRESHOLD
     ball = evidence.get("ball")
-    if ball is None or sig.get("ball", 0.0) < threshold or not ball.term_hz:
+    if ball is None or sig.get("ball", 0.0) < threshold or "ball" in weak or not ball.term_hz:
         return None
     f = np.asarray(ball.term_hz)
-    ratios = np.asarray(ball.term_ratios)
+    ratios = np.asarray(ball.term_scores)
     explained = np.zeros(f.size, dtype=bool)
     by: dict[str, int] = {}
     for family in ("outer", "inner"):
@@ -278,33 +488,49 @@ def _race_comb_explaining_ball(
     return max(by, key=lambda k: by[k])
 
 
-def _decide(
-    sig: dict[str, float], matches: Any, notes: list[str], *, explained: bool = False
-) -> tuple[str, float]:
-    """Verdict and confidence; ``explained``: ball is weak through a race comb's lines."""
-    threshold = -math.log10(FALSE_ALARM_PROBABILITY)
-    ranked = sorted(sig.items(), key=lambda kv: kv[1], reverse=True)
-    (best, s1), (second, s2) = ranked[0], ranked[1]
-    if s1 < threshold:
-        weak = [f for f, v in sig.items() if v == threshold - _BELOW]
-        one_line = [f for f in weak if not (explained and f == "ball")]
-        if one_line:
-            notes.append(f"{', '.join(one_line)}: significant only through one line")
-        if weak:
-            return "no_call", 0.5
-        return "healthy", 1.0 - 10.0 ** (-(threshold - s1))
-    p_win = 10.0 ** (-s1)
-    if s2 >= threshold and s1 - s2 < MARGIN_DECADES:
+def _decide(sig: dict[str, float], weak: dict[str, str], matches: Any, notes: list[str]) -> str:
+    """The verdict from the families that count (significant and not ``weak``).
+
+    None counts -> ``healthy``, or ``no_call`` when a significant family was left
+    out as weak (something is there that cannot be called). One counts, or one
+    leads the next by ``MARGIN_DECADES`` -> that family. Otherwise the simulated
+    signatures decide when one hypothesis matches ``MATCH_RATIO`` times better,
+    else ``no_call`` (contradictory).
+    """
+    strong = sorted(
+        ((f, v) for f, v in sig.items() if v >= _THRESHOLD and f not in weak),
+        key=lambda kv: kv[1],
+        reverse=True,
+    )
+    if not strong:
+        return "no_call" if weak else "healthy"
+    best, s1 = strong[0]
+    if len(strong) > 1 and s1 - strong[1][1] < MARGIN_DECADES:
+        second = strong[1][0]
         if matches is not None:
             sc = matches.scores
             a, b = sc.get(best, 0.0), sc.get(second, 0.0)
             if max(a, b) > 0 and max(a, b) >= MATCH_RATIO * min(a, b):
                 win = best if a >= b else second
                 notes.append(f"{best} and {second} both present; signature match chose {win}")
-                return win, (1.0 - p_win) * (1.0 - min(a, b) / max(a, b))
+                return win
         notes.append(f"contradictory evidence: {best} and {second} both significant")
-        return "no_call", 1.0 - 10.0 ** (-(s1 - s2))
-    return best, (1.0 - p_win) * (1.0 - 10.0 ** (-(s1 - max(s2, 0.0))))
+        return "no_call"
+    return best
+
+
+def _match_distribution(scores: dict[str, float]) -> dict[str, float]:
+    """Signature scores as shares that sum to 1 over healthy and the fault hypotheses.
+
+    A fault hypothesis weighs its score (presence x pattern fit, 0-1); healthy
+    weighs the chance that no hypothesis is present, the product of ``1 - score``.
+    """
+    raw = {h: max(float(v), 0.0) for h, v in scores.items()}
+    raw["healthy"] = float(np.prod([1.0 - min(v, 1.0) for v in raw.values()]))
+    total = sum(raw.values())
+    if total <= 0:
+        return {h: 1.0 / len(raw) for h in raw}
+    return {h: v / total for h, v in raw.items()}
 
 
 def _match(
@@ -329,15 +555,18 @@ def _assemble(
     scan: BandScan,
     found: dict[str, FamilyEvidence],
     sig: dict[str, float],
+    weak: dict[str, str],
+    decoy_p: dict[str, float],
     matches: Any,
     model_matching: bool,
     notes: list[str],
+    quality: RecordQuality,
 ) -> Diagnosis:
-    threshold = -math.log10(FALSE_ALARM_PROBABILITY)
+    # the lines of the families that count: a called family's are always there
     evidence = tuple(
         EvidenceLine(ev.family, h.harmonic, h.expected_hz, h.found_hz, h.snr_db)
         for ev in found.values()
-        if sig[ev.family] >= threshold
+        if sig[ev.family] >= _THRESHOLD and ev.family not in weak
         for h in ev.harmonics
         if not h.coincident
     )
@@ -350,8 +579,7 @@ def _assemble(
     size_basis = ""
     match_scores: dict[str, float] = {}
     if matches is not None:
-        match_scores = dict(matches.scores)
-        match_scores["healthy"] = float(np.prod([1.0 - v for v in matches.scores.values()]))
+        match_scores = _match_distribution(matches.scores)
         if verdict in matches.matches:
             from model.diagnosis.sizing import estimate_size
 
@@ -378,7 +606,10 @@ def _assemble(
         shaft_speed_uncertainty_hz=speed.uncertainty_hz,
         speed_refined=speed.refined,
         significance={k: float(v) for k, v in sig.items()},
+        weak=dict(weak),
+        decoy_p=dict(decoy_p),
         size_basis=size_basis,
         model_matching=model_matching,
         notes=tuple(notes),
+        quality=quality,
     )

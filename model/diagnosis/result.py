@@ -7,9 +7,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from model.errors import ParameterError
+from model.signal.quality import RecordQuality
 
 # Bump on any change that can alter a verdict, a confidence or a size.
-ALGORITHM_VERSION = "bcm-diag-1.6.0"
+ALGORITHM_VERSION = "bcm-diag-2.0.0"
 
 VERDICTS = ("healthy", "outer", "inner", "ball", "no_call")
 
@@ -72,6 +73,15 @@ class Diagnosis:
         Whether simulated signatures took part.
     notes : tuple of str
         Human-readable remarks (fallbacks, why no call).
+    quality : RecordQuality
+        Record quality flags; a failing flag makes the verdict ``no_call``.
+    weak : dict
+        Families significant by their lines that do not count, and why (one
+        line, sidebands without carriers, no better than decoys, explained by a
+        race comb).
+    decoy_p : dict
+        Per family that reached the decoy test, the share of decoy combs of this
+        spectrum that stand out as much (``model.signal.evidence.decoy_rank``).
     """
 
     verdict: str
@@ -90,6 +100,9 @@ class Diagnosis:
     size_basis: str = ""
     model_matching: bool = False
     notes: tuple[str, ...] = ()
+    quality: RecordQuality = field(default_factory=RecordQuality)
+    weak: dict[str, str] = field(default_factory=dict)
+    decoy_p: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.verdict not in VERDICTS:
@@ -116,6 +129,9 @@ class Diagnosis:
             "size_basis": self.size_basis,
             "model_matching": bool(self.model_matching),
             "notes": list(self.notes),
+            "quality": self.quality.to_dict(),
+            "weak": dict(self.weak),
+            "decoy_p": {k: _num(v) for k, v in self.decoy_p.items()},
         }
 
 

@@ -30,6 +30,7 @@ from model.signal.evidence import (
     _comb,
     comb_evidence,
     normalise_ses,
+    without_shaft_lines,
 )
 from model.signal.kurtogram import DEFAULT_MAX_LEVEL, Kurtogram, kurtosis_of_power, tree_bands
 from model.signal.source import BlockSource, RecordSource, prepended
@@ -80,6 +81,8 @@ class BandScan:
         Each family's evidence in its best band.
     segment_s : float
         Averaging segment of the SES, s.
+    fits : dict of str to CombFit
+        Each family's fitted comb in its best band (with that band's spectrum).
     """
 
     kurtogram: Kurtogram
@@ -87,6 +90,15 @@ class BandScan:
     families: tuple[str, ...]
     evidence: dict[str, FamilyEvidence]
     segment_s: float
+    fits: dict[str, CombFit]
+
+
+def required_band_hz(
+    families: Sequence[FamilySpec], *, slip_tolerance: float, segment_s: float
+) -> float:
+    """Narrowest band, Hz, whose SES reaches every comb's first ``BAND_HARMONICS``."""
+    floor_hz = (_FLOOR_BINS // 2 + 2) / segment_s
+    return max(s.reach_hz(slip_tolerance, BAND_HARMONICS) for s in families) + floor_hz
 
 
 def segment_length_s(duration_s: float, shaft_speed_hz: float) -> float:
@@ -178,7 +190,7 @@ def scan_spectrum(
     floor_hz = (_FLOOR_BINS // 2 + 2) / seg_s
     reach = max(s.reach_hz(slip_tolerance, BAND_HARMONICS) for s in families)
     reach_all = max(s.reach_hz(slip_tolerance) for s in families)
-    need = reach + floor_hz
+    need = required_band_hz(families, slip_tolerance=slip_tolerance, segment_s=seg_s)
     if need > fs / 2:
         raise ParameterError(f"fs_hz = {fs:g} is too low for fault combs reaching {need:.1f} Hz")
     bands = list(tree_bands(fs, min_bandwidth_hz=need, max_level=max_level))
@@ -221,6 +233,8 @@ def scan_spectrum(
     best: dict[str, CombFit] = {}
     for i, band_ses in enumerate(pooled):
         nses = normalise_ses(band_ses, max_frequency_hz=reach_of[i])
+
+        nses = without_shaft_lines(nses, fr)
         for j, fam in enumerate(families):
             fit = _comb(
                 nses,
@@ -243,7 +257,14 @@ def scan_spectrum(
         level=arr[:, 0], band_lo_hz=arr[:, 1], band_hi_hz=arr[:, 2], kurtosis=kurt, fs_hz=fs
     )
     names = tuple(f.family for f in families)
-    return BandScan(kurtogram=kg, log10_p=logp, families=names, evidence=evidence, segment_s=seg_s)
+    return BandScan(
+        kurtogram=kg,
+        log10_p=logp,
+        families=names,
+        evidence=evidence,
+        segment_s=seg_s,
+        fits=best,
+    )
 
 
 def _pool(a: AveragedSES, b: AveragedSES) -> AveragedSES:

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 import scipy.ndimage as ndi
@@ -70,6 +71,13 @@ DETECTION_QUANTILE = 0.999
 _FLOOR_BINS = 41
 # Half-width, in bins, of the neighbourhood in which a line is "coincident".
 _COINCIDENCE_BINS = 1.0
+# Decoy fundamentals span this range of multiples of the fault frequency.
+_DECOY_RANGE = (0.35, 2.5)
+# ... in geometric steps of 1 % (about 200 positions before the avoided ones).
+_DECOY_STEP = 0.01
+_DEBUG = False
+# Largest score of one bin (p = e^-700, just above the smallest double).
+_MAX_SCORE = 700.0
 
 
 @dataclass(frozen=True)
@@ -113,12 +121,12 @@ class FamilyEvidence:
     log10_p: float
     significant: bool
     term_hz: tuple[float, ...] = ()
-    term_ratios: tuple[float, ...] = ()
+    term_scores: tuple[float, ...] = ()
 
     @property
     def strongest_term(self) -> float:
-        """The largest R among the comb's counted terms (0 without terms)."""
-        return max(self.term_ratios, default=0.0)
+        """The largest score among the comb's counted terms (0 without terms)."""
+        return max(self.term_scores, default=0.0)
 
     def amplitudes(self) -> np.ndarray:
         """Line powers at k = 1..K, shape (K,)."""
@@ -151,6 +159,9 @@ class NormalisedSES:
     line_rate: float
     dof: float
     band_hz: tuple[float, float]
+    score: np.ndarray
+    # bins a shaft harmonic and its flanks occupy (``without_shaft_lines``)
+    shaft_bins: np.ndarray | None = None
 
     @property
     def resolution_hz(self) -> float:
@@ -199,6 +210,8 @@ def normalise_ses(ses: AveragedSES, *, max_frequency_hz: float) -> NormalisedSES
     detected = ratio > detection_ratio(ses.dof)
     n_rate = max(min(int(f_max / df) + 1, n), 3)
     rate = max(float(detected[2:n_rate].mean()), 1.0 - DETECTION_QUANTILE)
+    score = np.minimum(-sstats.chi2.logsf(ratio * ses.dof, ses.dof), _MAX_SCORE)
+    score[:2] = 1.0
     return NormalisedSES(
         frequency_hz=ses.frequency_hz[:n],
         power=power,
@@ -207,7 +220,44 @@ def normalise_ses(ses: AveragedSES, *, max_frequency_hz: float) -> NormalisedSES
         line_rate=rate,
         dof=ses.dof,
         band_hz=ses.band_hz,
+        score=score,
     )
+
+
+def without_shaft_lines(nses: NormalisedSES, shaft_speed_hz: float) -> NormalisedSES:
+    """``nses`` with the bins that shaft harmonics occupy scored at their noise mean.
+
+    A shaft line is no evidence of a fault, nor is its flank: a line that wanders
+    with the speed or leaks through the averaging window spreads over several
+    bins, and a fault order within a few bins of a shaft order (2 x BSF = 3.98 x
+    on a 6203) would otherwise be "found" on that flank. Each harmonic
+    ``m f_r`` claims its flanks: the bins around it that stand above the
+    detection threshold and fall monotonically away from it (at least +/-
+    ``_COINCIDENCE_BINS``, at most a quarter of an order; a rise is another
+    line). Their scores become 1; their ``ratio`` is kept for display.
+    """
+    df = nses.resolution_hz
+    n = nses.score.size
+    f_end = float(nses.frequency_hz[-1])
+    if shaft_speed_hz <= 2 * df:
+        return nses
+    max_w = max(int(0.25 * shaft_speed_hz / df), 1)
+    r = nses.ratio
+    line = r > detection_ratio(nses.dof)
+    score = nses.score.copy()
+    shaft = np.zeros(n, dtype=bool)
+    guard = int(np.ceil(_COINCIDENCE_BINS))
+    for c in np.rint(np.arange(shaft_speed_hz, f_end, shaft_speed_hz) / df).astype(int):
+        lo = max(c - guard, 0)
+        hi = min(c + guard, n - 1)
+        # the flank falls monotonically from the line; a rise is another line
+        while lo > 0 and c - lo < max_w and line[lo - 1] and r[lo - 1] < r[lo]:
+            lo -= 1
+        while hi < n - 1 and hi - c < max_w and line[hi + 1] and r[hi + 1] < r[hi]:
+            hi += 1
+        score[lo : hi + 1] = 1.0
+        shaft[lo : hi + 1] = True
+    return replace(nses, score=score, shaft_bins=shaft)
 
 
 def search_family(
@@ -305,7 +355,7 @@ class CombFit:
     n_hits: int
     n_terms: int
     log10_p: float
-    term_ratios: np.ndarray  # R of every term at f_star, coincident ones at 1
+    term_scores: np.ndarray  # score of every term at f_star, coincident ones at 1
 
 
 def _comb(
@@ -349,12 +399,12 @@ def _comb(
             0.0,
             np.zeros(0),
         )
-    ratio = np.where(coincident, 1.0, nses.ratio[idx])
-    stat = ratio.sum(axis=1)
+    score = np.where(coincident, 1.0, nses.score[idx])
+    stat = score.sum(axis=1)
     best = int(np.argmax(stat))
     n_terms = int(idx.shape[1])
     n_hits = int((nses.detected[idx[best]] & ~coincident[best]).sum())
-    log_sf = gamma_logsf(float(stat[best]), n_terms * nses.dof / 2.0, 2.0 / nses.dof)
+    log_sf = gamma_logsf(float(stat[best]), float(n_terms), 1.0)
     log10_p = min(0.0, (log_sf + np.log(n_grid * n_searches)) / np.log(10.0))
     return CombFit(
         nses,
@@ -369,7 +419,7 @@ def _comb(
         n_hits,
         n_terms,
         float(log10_p),
-        ratio[best],
+        score[best],
     )
 
 
@@ -424,6 +474,100 @@ def _term_hz(
     return f_star * np.repeat(ks, orders.size) + np.tile(orders, ks.size) * modulation_hz
 
 
+def decoy_rank(
+    fit: CombFit,
+    *,
+    shaft_speed_hz: float,
+    slip_tolerance: float,
+    avoid_hz: tuple[float, ...],
+) -> tuple[float, int]:
+    """How the fitted comb ranks among decoy combs of the same shape in the same spectrum.
+
+    A decoy is the comb with its fundamental moved to an order that is neither
+    a fault order nor a harmonic or half of one (``avoid_hz`` times 1/2, 1, 2,
+    3), from 0.35 to 2.5 times the fault frequency in steps of 1 %, each
+    searched over its own slip window and scored by the same law, without its
+    strongest term as the family is (``robust_log10_p``). Under the
+    null (no fault) the fault comb is one more comb among them, so the share of
+    decoys at least as significant is a p-value that calibrates itself on each
+    spectrum: on a spectrum full of machine lines many decoys score high too.
+    Returns ``((1 + n_at_least) / (1 + n_decoys), n_decoys)``.
+    """
+    nses = fit.nses
+    if fit.n_terms == 0:
+        return 1.0, 0
+    df = nses.resolution_hz
+    n_sb = int(np.max(np.abs(fit.orders))) if fit.orders.size else 0
+    step = 1.0 + _DECOY_STEP
+    factors = step ** np.arange(
+        np.floor(np.log(_DECOY_RANGE[0]) / np.log(step)),
+        np.ceil(np.log(_DECOY_RANGE[1]) / np.log(step)) + 1,
+    )
+    avoid = np.array([r * f for f in avoid_hz for r in (1 / 2, 1.0, 2.0, 3.0)])
+
+    def log_p_of(f0: float, layout_fn: Any) -> float | None:
+        """ln p of the best comb at fundamental ``f0`` over its own slip grid."""
+        ks, _orders, _grid, idx, coincident, n_grid = layout_fn(
+            df,
+            nses.ratio.size,
+            float(nses.frequency_hz[-1]),
+            f0,
+            shaft_speed_hz,
+            fit.modulation_hz,
+            int(fit.ks.size),
+            n_sb,
+            slip_tolerance,
+        )
+        if ks.size < min(fit.ks.size, 2):
+            return None  # the band does not reach this comb's harmonics
+        # judged as the family is: without its strongest term (one line is no comb)
+        terms = np.where(coincident, 1.0, nses.score[idx])
+        stat = float((terms.sum(axis=1) - terms.max(axis=1)).max()) + 1.0
+        return gamma_logsf(stat, float(idx.shape[1]), 1.0) + float(np.log(max(n_grid, 1)))
+
+    own = log_p_of(fit.fault_hz, _comb_layout)
+    if own is None:
+        return 1.0, 0
+    at_least = 0
+    n_decoys = 0
+    for c in factors:
+        f_d = fit.fault_hz * float(c)
+        width = slip_tolerance * f_d + 2.0 * df
+        if avoid.size and np.min(np.abs(avoid - f_d)) < width:
+            continue
+        decoy = log_p_of(f_d, _comb_layout.__wrapped__)
+        if decoy is None:
+            continue
+        n_decoys += 1
+        at_least += decoy <= own
+        if _DEBUG:
+            print("decoy", fit.family, round(float(c), 3), round(decoy, 1), round(own, 1))
+    return (1.0 + at_least) / (1.0 + n_decoys), n_decoys
+
+
+def line_on_shaft_harmonic(
+    nses: NormalisedSES, *, fault_hz: float, slip_tolerance: float
+) -> float | None:
+    """Where the strongest line of a fault's search window sits on a shaft line, or None.
+
+    The window ``fault_hz (1 +/- slip_tolerance)``: when its strongest bin stands
+    out (above the detection threshold) and is one a shaft harmonic occupies, the
+    record holds a line there that may be the fault's or the shaft's, and the
+    family's absence from the comb search says nothing. Returns that bin, Hz.
+    """
+    if nses.shaft_bins is None:
+        return None
+    df = nses.resolution_hz
+    lo = max(int(np.floor(fault_hz * (1 - slip_tolerance) / df)), 2)
+    hi = min(int(np.ceil(fault_hz * (1 + slip_tolerance) / df)) + 1, nses.ratio.size)
+    if hi <= lo:
+        return None
+    j = lo + int(np.argmax(nses.ratio[lo:hi]))
+    if nses.shaft_bins[j] and nses.detected[j]:
+        return float(nses.frequency_hz[j])
+    return None
+
+
 def comb_evidence(comb: CombFit) -> FamilyEvidence:
     """The ``FamilyEvidence`` of a fitted comb (line details, robustness)."""
     nses = comb.nses
@@ -452,7 +596,7 @@ def comb_evidence(comb: CombFit) -> FamilyEvidence:
         log10_p=comb.log10_p,
         significant=False,
         term_hz=tuple(_term_hz(comb.f_star, comb.ks, comb.orders, comb.modulation_hz).tolist()),
-        term_ratios=tuple(comb.term_ratios.tolist()),
+        term_scores=tuple(comb.term_scores.tolist()),
     )
     robust = comb.log10_p <= np.log10(FALSE_ALARM_PROBABILITY) and robust_log10_p(ev) <= np.log10(
         ROBUST_P
@@ -491,6 +635,26 @@ def robust_log10_p(ev: FamilyEvidence) -> float:
     return log10_p_at(ev, ev.statistic - ev.strongest_term + 1.0)
 
 
+def carrier_log10_p(ev: FamilyEvidence) -> float:
+    """``log10_p`` of the comb's carriers ``k f*`` alone (its sidebands left out).
+
+    A race or ball defect that passes through the load zone is modulated, but
+    the mean of the load-zone modulation is positive (Hertzian load
+    distribution, Harris & Kotzalas 2007, ch. 7), so the carrier of every
+    harmonic carries at least as much as each sideband. Sidebands without
+    carriers are a machine's lines at +/- the modulation, not that signature.
+    Same search correction as ``ev.log10_p``; equal to it for an outer comb.
+    """
+    k = len(ev.harmonics)
+    if k == 0 or ev.n_terms == 0 or ev.log10_p >= 0.0:
+        return 0.0
+    n_orders = ev.n_terms // k
+    carriers = np.asarray(ev.term_scores[::n_orders])
+    correction = ev.log10_p * np.log(10.0) - gamma_logsf(ev.statistic, float(ev.n_terms), 1.0)
+    log_sf = gamma_logsf(float(carriers.sum()), float(carriers.size), 1.0)
+    return float(min(0.0, (log_sf + correction) / np.log(10.0)))
+
+
 def log10_p_at(ev: FamilyEvidence, statistic: float) -> float:
     """``log10_p`` that ``ev`` would have with comb statistic ``statistic``.
 
@@ -498,8 +662,8 @@ def log10_p_at(ev: FamilyEvidence, statistic: float) -> float:
     correction as ``ev.log10_p``: for the statistic with some terms counted at
     their noise mean instead (robustness, lines another comb explains).
     """
-    shape = ev.n_terms * ev.dof / 2.0
-    scale = 2.0 / ev.dof
+    shape = float(ev.n_terms)
+    scale = 1.0
     correction = ev.log10_p * np.log(10.0) - gamma_logsf(ev.statistic, shape, scale)
     return float(min(0.0, (gamma_logsf(statistic, shape, scale) + correction) / np.log(10.0)))
 

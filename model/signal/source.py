@@ -9,7 +9,7 @@ long enough, finite.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Protocol, TypeVar, runtime_checkable
 
 import numpy as np
@@ -65,13 +65,18 @@ class RecordSource:
             raise ParameterError(f"{name} must hold at least {min_length} samples, got {n}")
         self.n_samples = n
         self._read_to = 0  # a block source: every sample before this one was checked
+        # called with every block handed out (record quality checks)
+        self.observers: list[Callable[[np.ndarray], None]] = []
 
     def block(self, start: int, stop: int) -> np.ndarray:
         """Samples ``start:stop`` as a finite 1-D float64 array."""
         if not 0 <= start < stop <= self.n_samples:
             raise ParameterError(f"{self.name}: block {start}:{stop} outside 0:{self.n_samples}")
         if self._array is not None:
-            return np.asarray(self._array[start:stop], dtype=np.float64)
+            block = np.asarray(self._array[start:stop], dtype=np.float64)
+            for observe in self.observers:
+                observe(block)
+            return block
         assert self._source is not None
         out = signal_1d(self.name, self._source.read(start, stop), min_length=1)
         if out.size != stop - start:
@@ -81,6 +86,8 @@ class RecordSource:
             )
         if start <= self._read_to:
             self._read_to = max(self._read_to, stop)
+        for observe in self.observers:
+            observe(out)
         return out
 
     def check_rest(self) -> None:

@@ -22,6 +22,22 @@ class EvidenceLineRead(BaseModel):
     snr_db: float | None = Field(description="Line over the local noise floor, dB.")
 
 
+class QualityRead(BaseModel):
+    """Record quality checks run before the diagnosis."""
+
+    ok: bool = Field(description="False when a failing flag made the verdict no_call.")
+    flags: list[str] = Field(
+        description=(
+            "Raised flags: flat_line, dc_only, extreme_values, clipped, stuck_values, "
+            "low_band_energy, fs_too_low (failing); spikes, speed_unconfirmed (warnings)."
+        )
+    )
+    message: str = Field(description="One sentence on what the flags mean.")
+    details: dict[str, float] = Field(
+        default_factory=dict, description="Measured values behind the flags."
+    )
+
+
 class DiagnosisParameters(BaseModel):
     """The inputs a diagnosis was run with."""
 
@@ -46,7 +62,9 @@ class DiagnosisRead(BaseModel):
     measured_at: datetime = Field(description="When the record was measured (UTC).")
     created_at: datetime = Field(description="When this diagnosis was made (UTC).")
     verdict: Verdict = Field(description="healthy, outer, inner, ball or no_call.")
-    confidence: float = Field(description="Probability, 0-1, that the verdict is right.")
+    confidence: float = Field(
+        description="Probability, 0-1, that the verdict is right (calibrated); 0 for no_call."
+    )
     size_mm: float | None = Field(description="Estimated defect length along the race, mm.")
     size_interval_mm: tuple[float, float] | None = Field(
         description="80 % interval of size_mm, mm."
@@ -64,13 +82,28 @@ class DiagnosisRead(BaseModel):
     )
     evidence: list[EvidenceLineRead] = Field(description="Matched lines of significant families.")
     signature_match: dict[str, float | None] = Field(
-        description="Score 0-1 per hypothesis from the simulated signatures (empty without)."
+        description=(
+            "Share per hypothesis (healthy, outer, inner, ball; they sum to 1) of the simulated "
+            "signatures' match (empty without model matching)."
+        )
     )
     significance: dict[str, float | None] = Field(
         default_factory=dict, description="-log10 false-alarm probability per fault family."
     )
     size_basis: str = Field(default="", description="What the size estimate rests on.")
     notes: list[str] = Field(default_factory=list, description="Remarks (fallbacks, why no call).")
+    quality: QualityRead = Field(
+        default_factory=lambda: QualityRead(ok=True, flags=[], message=""),
+        description="Record quality flags (a failing flag makes the verdict no_call).",
+    )
+    weak: dict[str, str] = Field(
+        default_factory=dict,
+        description="Families significant by their lines that do not count, and why.",
+    )
+    decoy_p: dict[str, float | None] = Field(
+        default_factory=dict,
+        description="Share of decoy combs of the spectrum standing out as much, per family.",
+    )
     algorithm_version: str = Field(description="Version of the diagnosis algorithm.")
     parameters: DiagnosisParameters = Field(description="The inputs of this run.")
 

@@ -29,6 +29,7 @@ from service.diagnoses.schemas import (
     DiagnosisParameters,
     DiagnosisRead,
     EvidenceLineRead,
+    QualityRead,
     TrendPoint,
     TrendRead,
 )
@@ -152,6 +153,9 @@ def _row(record: Record, result: ModelDiagnosis, parameters: DiagnosisParameters
                 "significance",
                 "size_basis",
                 "notes",
+                "quality",
+                "weak",
+                "decoy_p",
             )
         },
         algorithm_version=data["algorithm_version"],
@@ -187,6 +191,11 @@ def read_diagnosis(row: Diagnosis) -> DiagnosisRead:
         significance=details.get("significance", {}),
         size_basis=details.get("size_basis", ""),
         notes=details.get("notes", []),
+        quality=QualityRead(**details["quality"])
+        if "quality" in details
+        else QualityRead(ok=True, flags=[], message=""),
+        weak=details.get("weak", {}),
+        decoy_p=details.get("decoy_p", {}),
         algorithm_version=row.algorithm_version,
         parameters=DiagnosisParameters(**row.parameters),
     )

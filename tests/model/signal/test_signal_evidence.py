@@ -78,17 +78,18 @@ def test_robustness_removes_the_strongest_term_not_a_stronger_peak_beside_it(
         replace(h, snr_db=10 * np.log10(300.0 if h.harmonic == 1 else r))
         for h, r in zip(ev.harmonics, terms, strict=False)
     )
-    n, dof = len(terms), ev.dof
+    n = len(terms)
 
     def evidence(statistic: float):  # type: ignore[no-untyped-def]
-        # log10_p as the comb search gives it, for 1000 slip positions searched.
-        log_sf = gamma_logsf(statistic, n * dof / 2.0, 2.0 / dof) + np.log(1000.0)
+        # log10_p as the comb search gives it (scores: Gamma(n, 1) under noise), for
+        # 1000 slip positions searched.
+        log_sf = gamma_logsf(statistic, float(n), 1.0) + np.log(1000.0)
         return replace(
             ev,
             harmonics=lines,
             n_terms=n,
             statistic=statistic,
-            term_ratios=tuple(terms),
+            term_scores=tuple(terms),
             log10_p=min(0.0, log_sf / np.log(10.0)),
         )
 

@@ -1,0 +1,277 @@
+"""Verdicts to trust: record quality, machine lines, wrong speeds, one consistent result."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from bcm_synthetic import fault_orders_of, impulse_train_record
+
+from model.bearing import fault_frequencies, get_bearing
+from model.diagnosis import diagnose
+from model.diagnosis.calibration import (
+    bank_record,
+    calibrated_confidence,
+    fit_calibration,
+)
+from model.signal.quality import QualityMonitor
+
+FS = 12_000.0
+B6203 = "6203-2RS JEM SKF"
+B6205 = "6205-2RS JEM SKF"
+
+
+def _ring(fs: float, f_res: float, zeta: float = 0.05) -> np.ndarray:
+    t = np.arange(int(fs * 8 / (zeta * f_res))) / fs
+    wn = 2 * np.pi * f_res
+    return np.exp(-zeta * wn * t) * np.sin(wn * np.sqrt(1 - zeta * zeta) * t)
+
+
+def _machine_with_lines(
+    rng: np.random.Generator, fr: float, orders: list[float], *, duration_s: float = 10.0
+) -> np.ndarray:
+    """A healthy machine: noise, strong shaft harmonics, and a resonance's noise
+    modulated at each of ``orders`` (with two harmonics each), so that these show in
+    the envelope spectrum as line families of their own."""
+    n = int(FS * duration_s)
+    t = np.arange(n) / FS
+    x = rng.standard_normal(n)
+    for m in range(1, 10):
+        x += 3.0 / m * np.sin(2 * np.pi * m * fr * t + m)
+    carrier = np.convolve(rng.standard_normal(n), _ring(FS, 3000.0))[:n]
+    carrier /= np.std(carrier)
+    mod = np.ones(n)
+    for o in orders:
+        for h in (1, 2, 3):
+            mod += 0.5 / h * np.cos(2 * np.pi * h * o * fr * t + h)
+    return x + 2.0 * carrier * mod
+
+
+def test_shaft_harmonics_on_a_bearing_with_bsf_near_two_orders_are_healthy(rng) -> None:
+    # 6203: 2 x BSF = 3.99 f_r, BPFO = 3.05 f_r, BPFI = 4.95 f_r; the envelope holds
+    # the shaft harmonics (the resonance is modulated at 1 x and its harmonics).
+    fr = 1797 / 60.0
+    x = _machine_with_lines(rng, fr, [1.0])
+    d = diagnose(x, fs_hz=FS, geometry=get_bearing(B6203), rpm=1797.0, model_matching=False)
+    assert d.verdict in ("healthy", "no_call"), d.notes
+    assert d.verdict != "healthy" or d.confidence > 0.5
+
+
+def test_a_line_family_at_5_6_orders_is_not_a_fault(rng) -> None:
+    fr = 1797 / 60.0
+    x = _machine_with_lines(rng, fr, [5.6])
+    for bearing in (B6203, B6205):
+        d = diagnose(x, fs_hz=FS, geometry=get_bearing(bearing), rpm=1797.0, model_matching=False)
+        assert d.verdict in ("healthy", "no_call"), (bearing, d.verdict, d.notes)
+
+
+def test_lines_at_many_orders_are_no_better_than_decoys(rng) -> None:
+    # Line families at several non-fault orders: whatever a fault comb catches of
+    # them, combs at other orders catch as much.
+    fr = 1797 / 60.0
+    x = _machine_with_lines(rng, fr, [2.3, 3.7, 4.4, 6.2, 7.1])
+    d = diagnose(x, fs_hz=FS, geometry=get_bearing(B6205), rpm=1797.0, model_matching=False)
+    assert d.verdict in ("healthy", "no_call"), (d.verdict, d.notes)
+
+
+def test_a_fault_beats_its_decoys(rng) -> None:
+    fr = 1797 / 60.0
+    x = impulse_train_record(
+        rng,
+        fs_hz=FS,
+        duration_s=10.0,
+        rate_hz=fault_orders_of(B6205)["outer"] * fr * 0.99,
+        snr_db=-10.0,
+        jitter=0.01,
+    )
+    d = diagnose(x, fs_hz=FS, geometry=get_bearing(B6205), rpm=1797.0, model_matching=False)
+    assert d.verdict == "outer"
+    assert d.decoy_p["outer"] <= 0.05
+    assert d.confidence > 0.5
+
+
+def test_nominal_speed_half_off_without_a_shaft_line_gives_no_confident_call(rng) -> None:
+    # An outer-race train at the true speed, announced at 1.5 x that speed: no shaft
+    # line confirms the nominal value.
+    fr = 1200 / 60.0
+    x = impulse_train_record(
+        rng,
+        fs_hz=FS,
+        duration_s=10.0,
+        rate_hz=fault_orders_of(B6205)["outer"] * fr,
+        snr_db=-5.0,
+        jitter=0.01,
+    )
+    d = diagnose(x, fs_hz=FS, geometry=get_bearing(B6205), rpm=1800.0, model_matching=False)
+    assert "speed_unconfirmed" in d.quality.flags
+    # "confident" as the evaluation counts it: at 0.9 and above
+    assert d.verdict == "no_call" or d.confidence < 0.9
+
+
+def test_one_record_indistinguishable_from_shaft_order_says_so(rng) -> None:
+    # 1 s at 1797 rpm on a 6203: BPFI = 4.947 f_r is 1.6 Hz from 5 f_r with 3.7 Hz bins.
+    fr = 1797 / 60.0
+    x = impulse_train_record(
+        rng,
+        fs_hz=FS,
+        duration_s=1.0,
+        rate_hz=fault_orders_of(B6203)["inner"] * fr,
+        snr_db=0.0,
+        modulation_hz=fr,
+        modulation_depth=0.8,
+    )
+    t = np.arange(x.size) / FS
+    for m in (1, 2, 3):
+        x = x + 2.0 * x.std() / m * np.sin(2 * np.pi * m * fr * t)
+    d = diagnose(x, fs_hz=FS, geometry=get_bearing(B6203), rpm=1797.0, model_matching=False)
+    assert d.speed_refined
+    assert d.verdict == "no_call"
+    assert "inner" in d.weak
+    assert any("cannot tell them apart" in n for n in d.notes)
+
+
+@pytest.mark.parametrize(
+    ("make", "flag"),
+    [
+        (lambda rng, n: np.zeros(n), "flat_line"),
+        (lambda rng, n: np.full(n, 2.5), "dc_only"),
+        (
+            lambda rng, n: np.float32(3e38) * np.tanh(rng.standard_normal(n)).astype(np.float32),
+            "extreme_values",
+        ),
+        (lambda rng, n: rng.standard_normal(n) * 1e-39, "extreme_values"),
+        (lambda rng, n: np.clip(rng.standard_normal(n) * 3.0, -1.0, 1.0), "clipped"),
+        (
+            lambda rng, n: np.repeat(rng.standard_normal(n // 64), 64)[:n],
+            "stuck_values",
+        ),
+    ],
+)
+def test_broken_records_get_their_flag_and_no_verdict(rng, make, flag: str) -> None:
+    x = make(rng, int(FS * 10))
+    d = diagnose(x, fs_hz=FS, geometry=get_bearing(B6205), rpm=1797.0, model_matching=False)
+    assert flag in d.quality.flags
+    assert not d.quality.ok
+    assert d.verdict == "no_call"
+    assert d.confidence == 0.0
+    assert d.to_dict()["quality"]["flags"] == list(d.quality.flags)
+
+
+def test_spiky_record_is_flagged(rng) -> None:
+    x = rng.standard_normal(int(FS * 10))
+    x[rng.choice(x.size, 200, replace=False)] = 80.0
+    d = diagnose(x, fs_hz=FS, geometry=get_bearing(B6205), rpm=1797.0, model_matching=False)
+    assert "spikes" in d.quality.flags
+    assert d.verdict != "outer" and d.verdict != "inner"
+
+
+def test_clean_noise_and_impacts_raise_no_flag(rng) -> None:
+    x = impulse_train_record(rng, fs_hz=FS, duration_s=10.0, rate_hz=107.0, snr_db=0.0)
+    monitor = QualityMonitor(fs_hz=FS)
+    for block in np.array_split(x, 3):
+        monitor(block)
+    assert monitor.result().flags == ()
+
+
+def test_quantised_record_is_not_clipped(rng) -> None:
+    # A low-level signal on a 16-bit converter: few levels, the top one populated,
+    # but no pile-up on it.
+    x = np.rint(rng.standard_normal(int(FS * 5)) * 3.0)
+    monitor = QualityMonitor(fs_hz=FS)
+    monitor(x)
+    assert "clipped" not in monitor.result().flags
+
+
+def test_sampling_rate_too_low_is_a_flag_not_an_error(rng) -> None:
+    x = rng.standard_normal(2000)
+    d = diagnose(x, fs_hz=200.0, geometry=get_bearing(B6205), rpm=1797.0, model_matching=False)
+    assert d.verdict == "no_call"
+    assert "fs_too_low" in d.quality.flags
+    assert d.quality.details["required_fs_hz"] > 200.0
+
+
+def _records(seed: int):
+    """A mix of healthy, faulty and line-rich synthetic records."""
+    rng = np.random.default_rng(seed)
+    fr = 1797 / 60.0
+    orders = fault_orders_of(B6205)
+    for i in range(8):
+        kind = ("healthy", "outer", "inner", "lines")[i % 4]
+        if kind in ("outer", "inner"):
+            x = impulse_train_record(
+                rng,
+                fs_hz=FS,
+                duration_s=5.0,
+                rate_hz=orders[kind] * fr,
+                snr_db=float(rng.uniform(-15, 0)),
+                modulation_hz=fr if kind == "inner" else 0.0,
+                modulation_depth=0.8,
+            )
+        elif kind == "lines":
+            x = _machine_with_lines(rng, fr, list(rng.uniform(1.5, 8.0, 3)), duration_s=5.0)
+        else:
+            x = rng.standard_normal(int(FS * 5))
+        yield x
+
+
+@pytest.mark.parametrize("model_matching", [False, True])
+def test_verdict_evidence_confidence_and_match_agree(model_matching: bool) -> None:
+    geometry = get_bearing(B6205)
+    for x in _records(7):
+        d = diagnose(x, fs_hz=FS, geometry=geometry, rpm=1797.0, model_matching=model_matching)
+        families = {e.family for e in d.evidence}
+        assert 0.0 <= d.confidence <= 1.0
+        if d.verdict in ("outer", "inner", "ball"):
+            # the called family's lines are listed, and it is not one left out as weak
+            assert d.verdict in families
+            assert d.verdict not in d.weak
+            assert d.significance[d.verdict] >= 3.0
+        if d.verdict == "no_call":
+            assert d.confidence == 0.0
+        # no listed line belongs to a family that does not count
+        assert not families & set(d.weak)
+        if model_matching:
+            assert set(d.signature_match) == {"healthy", "outer", "inner", "ball"}
+            assert math.isclose(sum(d.signature_match.values()), 1.0, rel_tol=1e-9)
+        else:
+            assert d.signature_match == {}
+
+
+def test_calibration_bank_reproduces_from_its_seed() -> None:
+    a = bank_record(123, 4)
+    b = bank_record(123, 4)
+    c = bank_record(124, 4)
+    assert np.array_equal(a.samples, b.samples)
+    assert (a.label, a.rpm, a.fs_hz, a.geometry) == (b.label, b.rpm, b.fs_hz, b.geometry)
+    assert a.samples.shape != c.samples.shape or not np.array_equal(a.samples, c.samples)
+
+
+def test_bank_spans_near_integer_orders_and_wrong_speeds() -> None:
+    records = [bank_record(5, i) for i in range(60)]
+    near = 0
+    for r in records:
+        ff = fault_frequencies(r.geometry, shaft_speed_hz=1.0)
+        orders = (ff.bpfo_hz, ff.bpfi_hz, 2 * ff.bsf_hz)
+        near += min(abs(o - round(o)) for o in orders) < 0.03
+    assert near >= 10
+    assert any(abs(r.rpm / r.true_rpm - 1) > 0.25 for r in records)
+    assert {r.label for r in records} == {"healthy", "outer", "inner", "ball"}
+
+
+def test_fit_calibration_recovers_a_known_logistic_model() -> None:
+    rng = np.random.default_rng(3)
+    x = np.column_stack([np.ones(4000), rng.normal(size=4000), rng.uniform(0, 2, 4000)])
+    w_true = np.array([-0.5, 2.0, 1.0])
+    p = 1 / (1 + np.exp(-(x @ w_true)))
+    y = rng.random(4000) < p
+    w = fit_calibration(x, y)
+    assert np.allclose(w, w_true, atol=0.2)
+
+
+def test_confidence_is_zero_for_no_call_and_monotone_in_significance() -> None:
+    kw = {"speed_refined": True, "n_revolutions": 300.0, "decoy_p": 0.01}
+    assert calibrated_confidence("no_call", {}, **kw) == 0.0
+    weak = calibrated_confidence("outer", {"outer": 4.0}, **kw)
+    strong = calibrated_confidence("outer", {"outer": 40.0}, **kw)
+    assert 0.0 < weak < strong < 1.0
