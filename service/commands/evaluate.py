@@ -2,7 +2,7 @@
 
 Exit status: 0 when every manifest row was scored, 1 when some rows or records could
 not be (they are listed on stderr and in the JSON's ``errors``), 2 when the dataset
-cannot be read at all.
+cannot be read at all or a ``--group-by`` column is not in its manifest.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             limit=args.limit,
             concurrency=args.concurrency,
             progress=True,
+            group_by=[column for columns in args.group_by for column in columns],
         )
     except (DatasetError, ValueError) as exc:
         print(f"bearing-cm evaluate: {exc}", file=sys.stderr)
@@ -75,24 +76,60 @@ def _describe(error: dict[str, Any]) -> str:
 
 
 def _print_summary(summary: dict[str, Any]) -> None:
+    print(f"records scored: {summary['n_records']}  (errors: {summary['n_errors']})")
+    _print_figures(summary)
+    for column, groups in summary["groups"].items():
+        print(f"by {column}:")
+        for value, figures in groups.items():
+            print(f"  {column} = {value}  ({figures['n_records']} records)")
+            _print_figures(figures, indent="    ")
+    print(f"elapsed: {summary['elapsed_s']:.1f} s")
+
+
+def _print_figures(figures: dict[str, Any], *, indent: str = "") -> None:
+    """The figures of the whole run or of one group, as lines of text."""
+
     def fmt(value: Any) -> str:
         return "-" if value is None else f"{value:.3f}" if isinstance(value, float) else str(value)
 
-    print(f"records scored: {summary['n_records']}  (errors: {summary['n_errors']})")
-    print(f"accuracy (healthy/outer/inner): {fmt(summary['accuracy_race_healthy'])}")
-    print(f"false-alarm rate: {fmt(summary['false_alarm_rate'])}")
-    print("recall: " + ", ".join(f"{k} {fmt(v)}" for k, v in summary["recall"].items()))
-    size = summary["size"]
-    print(
+    def say(text: str) -> None:
+        print(indent + text)
+
+    say(f"accuracy (healthy/outer/inner): {fmt(figures['accuracy_race_healthy'])}")
+    say(f"false-alarm rate: {fmt(figures['false_alarm_rate'])}")
+    say("recall: " + ", ".join(f"{k} {fmt(v)}" for k, v in figures["recall"].items()))
+    size = figures["size"]
+    say(
         f"size: n {size['n']}, MAE {fmt(size['mae_mm'])} mm, Spearman {fmt(size['spearman'])}, "
         f"80% coverage {fmt(size['coverage_80'])}"
     )
-    print("confusion (rows: label, columns: predicted):")
+    cal = figures["calibration"]
+    say(
+        f"calls: {cal['n_calls']}, no_call: {cal['no_call']} (rate {fmt(cal['no_call_rate'])}); "
+        f"ECE {fmt(cal['ece'])}, Brier {fmt(cal['brier'])}"
+    )
+    say(
+        f"at confidence >= {cal['confident_threshold']}: {cal['n_confident']} calls, "
+        f"{cal['confident_wrong']} wrong (share of calls {fmt(cal['confident_wrong_share'])}), "
+        f"right {fmt(cal['confident_accuracy'])}"
+    )
+    ball = figures["ball"]
+    if ball["n"]:
+        misses = ", ".join(f"{k} {v}" for k, v in ball["misses"].items() if v) or "none"
+        say(
+            f"ball: {ball['n']} records, recall {fmt(ball['recall'])}, misses called: {misses}; "
+            f"called a race fault at >= {cal['confident_threshold']}: "
+            f"{ball['confident_race_calls']}"
+        )
+    quality = figures["quality"]
+    if quality["n_checked"]:
+        flags = ", ".join(f"{k} {v}" for k, v in quality["flags"].items()) or "none"
+        say(f"quality: {quality['n_failed']} of {quality['n_checked']} failed; flags: {flags}")
+    say("confusion (rows: label, columns: predicted):")
     columns = ("healthy", "outer", "inner", "ball", "no_call")
-    print("  " + "".join(f"{c:>9}" for c in ("", *columns)))
-    for label, row in summary["confusion"].items():
-        print("  " + f"{label:>9}" + "".join(f"{row.get(c, 0):>9}" for c in columns))
-    print(f"elapsed: {summary['elapsed_s']:.1f} s")
+    say("  " + "".join(f"{c:>9}" for c in ("", *columns)))
+    for label, row in figures["confusion"].items():
+        say("  " + f"{label:>9}" + "".join(f"{row.get(c, 0):>9}" for c in columns))
 
 
 def register(subparsers: Any) -> None:
@@ -133,7 +170,22 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--json", action="store_true", help="Evaluation JSON on stdout")
     parser.add_argument("--report", metavar="FILE.md", help="Markdown report (+ PNG figures)")
     parser.add_argument("--limit", type=_positive_int, metavar="N", help="first N rows only")
+    parser.add_argument(
+        "--group-by",
+        type=_column_list,
+        action="append",
+        default=[],
+        metavar="COLUMN",
+        help="every figure also per value of this manifest column (repeat, or a,b,c)",
+    )
     parser.set_defaults(func=_evaluate)
+
+
+def _column_list(text: str) -> list[str]:
+    columns = [c.strip() for c in text.split(",")]
+    if not all(columns):
+        raise argparse.ArgumentTypeError(f"empty column name in {text!r}")
+    return columns
 
 
 def _positive_int(text: str) -> int:

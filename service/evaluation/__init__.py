@@ -14,9 +14,10 @@ client
     Over HTTP against a running bearing-cm API (bounded concurrency, retries with
     exponential backoff, an Idempotency-Key per record from its content hash).
 metrics
-    ``Evaluation`` (the Evaluation JSON of DESIGN.md) and the scores it holds.
+    ``Evaluation`` (the Evaluation JSON) and the scores it holds: confusion, sizing,
+    calibration of the confidence, and the same per group of records (``group_by``).
 report
-    The Markdown report and its PNG figures.
+    The Markdown report and its PNG figures (confusion, sizes, reliability diagrams).
 api
     ``evaluate_dataset``, the one entry point for scripts and notebooks.
 """
@@ -30,11 +31,17 @@ from service.evaluation.dataset import (
     read_bearings,
     read_dataset,
 )
-from service.evaluation.metrics import Evaluation, SizeMetrics, build_evaluation
+from service.evaluation.metrics import (
+    CalibrationMetrics,
+    Evaluation,
+    SizeMetrics,
+    build_evaluation,
+)
 from service.evaluation.report import render_report, write_report
 from service.evaluation.runner import RecordResult, RecordTask, run_task
 
 __all__ = [
+    "CalibrationMetrics",
     "Dataset",
     "DatasetError",
     "Evaluation",

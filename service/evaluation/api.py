@@ -25,6 +25,7 @@ def evaluate_dataset(
     limit: int | None = None,
     concurrency: int = 4,
     progress: bool | TextIO = False,
+    group_by: Sequence[str] = (),
 ) -> Evaluation:
     """Score every record of a dataset directory against its manifest labels.
 
@@ -49,11 +50,21 @@ def evaluate_dataset(
         Requests in flight at once in server mode.
     progress
         True: a progress bar on stderr when it is a terminal; or the stream to draw on.
+    group_by
+        Manifest columns: every figure is also given per value of each
+        (``Evaluation.groups``). Checked against the manifest's header before any
+        record is scored.
 
     Returns
     -------
     Evaluation
         Metrics, per-record results and the rows that could not be scored (``errors``).
+
+    Raises
+    ------
+    DatasetError
+        The manifest cannot be read, or lacks a ``group_by`` column (the message lists
+        its columns).
     """
     pooled = workers not in (None, 1) and dask is None
     if sum((pooled, dask is not None, server is not None)) > 1 or (server and workers):
@@ -62,6 +73,7 @@ def evaluate_dataset(
         raise ValueError("server mode needs an api_key (bearing-cm keys create --role write)")
     start = time.perf_counter()
     dataset = read_dataset(path, limit=limit)
+    dataset.check_columns(group_by)
     tasks = [
         RecordTask(index=i, spec=spec, model_matching=model_matching)
         for i, spec in enumerate(dataset.records)
@@ -71,6 +83,7 @@ def evaluate_dataset(
         "model_matching": model_matching,
         "executor": _executor_name(workers, dask, server),
         "bearings_csv": sorted(dataset.geometries),
+        "group_by": list(dict.fromkeys(group_by)),
     }
     if server is not None:
         from service.evaluation.client import run_on_server
@@ -96,6 +109,7 @@ def evaluate_dataset(
         elapsed_s=time.perf_counter() - start,
         errors=[p.to_dict() for p in dataset.problems],
         run=run,
+        group_by=group_by,
     )
 
 

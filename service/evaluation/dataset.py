@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -102,12 +102,25 @@ class RecordSpec:
 
 @dataclass(frozen=True)
 class Dataset:
-    """A read dataset directory: the records to score and the rows that cannot be."""
+    """A read dataset directory: the records to score and the rows that cannot be.
+
+    ``header`` lists the manifest's columns in file order (what ``--group-by`` accepts).
+    """
 
     root: Path
     records: tuple[RecordSpec, ...]
     problems: tuple[RowProblem, ...]
     geometries: Mapping[str, BearingGeometry]
+    header: tuple[str, ...] = ()
+
+    def check_columns(self, columns: Iterable[str]) -> None:
+        """Raise ``DatasetError`` naming any of ``columns`` the manifest does not have."""
+        unknown = [c for c in columns if c not in self.header]
+        if unknown:
+            raise DatasetError(
+                f"no manifest column {', '.join(repr(c) for c in unknown)}; "
+                f"the columns are: {', '.join(self.header)}"
+            )
 
 
 def read_dataset(path: str | Path, *, limit: int | None = None) -> Dataset:
@@ -162,7 +175,11 @@ def read_dataset(path: str | Path, *, limit: int | None = None) -> Dataset:
                     RowProblem(row=row, file=(raw.get("file") or "").strip(), error=str(exc))
                 )
     return Dataset(
-        root=root, records=tuple(records), problems=tuple(problems), geometries=geometries
+        root=root,
+        records=tuple(records),
+        problems=tuple(problems),
+        geometries=geometries,
+        header=tuple(header),
     )
 
 

@@ -14,8 +14,31 @@ Definitions (DESIGN.md, Evaluation JSON):
   below 3 pairs or with a constant side), ``coverage_80`` (share of true sizes inside
   the 80 % interval, among those with an interval).
 
+* ``calibration``: over the *calls* (records predicted healthy, outer, inner or ball
+  with a confidence; a ``no_call`` is not a call, counted in ``no_call`` and
+  ``no_call_rate``). A call is right when it equals the label (so a label outside
+  ``LABELS`` is never called right). ``ece``: expected calibration error over
+  ``N_BINS`` equal-width confidence bins, ``sum_b n_b / n * |accuracy_b - confidence_b|``
+  (Guo et al. 2017, eq. 3), bin ``b`` holding ``b / N_BINS <= confidence <
+  (b + 1) / N_BINS`` (1 in the last); ``brier``: mean of ``(confidence - right)^2``,
+  right 1 or 0 (Brier 1950); at ``CONFIDENT`` and above: ``n_confident`` calls,
+  ``confident_wrong`` of them wrong, ``confident_wrong_share`` (confident_wrong /
+  n_calls), ``confident_accuracy`` (share right among them); ``bins`` (the reliability
+  diagram).
+* ``ball``: ``n``, ``recall``, ``misses`` (what the other ball records were called) and
+  ``confident_race_calls`` (ball records called outer or inner at ``CONFIDENT`` or
+  above, which are also among ``confident_wrong``).
+* ``quality``: records whose diagnosis carries a quality check (``n_checked``), those
+  that failed it (``n_failed``) and the records per flag (``flags``).
+* ``groups``: ``{column: {value: the figures above}}`` for each ``group_by`` column,
+  built by ``build_evaluation`` on the records of each group (``group_records``).
+
 Records that failed (decode or diagnosis error) are not scored: they are listed in
 ``errors`` with the manifest rows that could not be read.
+
+References: Guo, C., Pleiss, G., Sun, Y. and Weinberger, K. Q. (2017), On calibration of
+modern neural networks, ICML, PMLR 70, 1321-1330. Brier, G. W. (1950), Verification of
+forecasts expressed in terms of probability, Monthly Weather Review 78(1), 1-3.
 """
 
 from __future__ import annotations
@@ -25,6 +48,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from service.evaluation.dataset import KNOWN_COLUMNS
 from service.evaluation.runner import RecordResult
 
 VERDICTS = ("healthy", "outer", "inner", "ball", "no_call")
@@ -32,6 +56,19 @@ FAULTS = ("outer", "inner", "ball")
 RACE_HEALTHY = ("healthy", "outer", "inner")
 # The labels the figures know; any other manifest label is scored as its own class.
 LABELS = ("healthy", *FAULTS)
+CALLS = LABELS  # the verdicts that are a call; no_call is not
+N_BINS = 10  # equal-width confidence bins of the ECE and the reliability diagram
+CONFIDENT = 0.9  # "a confident call" from here up
+# The fields of the Evaluation JSON that DESIGN.md lists first, in order.
+DESIGN_FIGURES = (
+    "n_records",
+    "confusion",
+    "accuracy_race_healthy",
+    "recall",
+    "false_alarm_rate",
+    "size",
+)
+EMPTY_GROUP = "(empty)"  # the group of the records with an empty manifest cell
 
 
 @dataclass(frozen=True)
@@ -51,8 +88,60 @@ class SizeMetrics:
 
 
 @dataclass(frozen=True)
+class ReliabilityBin:
+    """One confidence bin: ``lower <= confidence < upper`` (1 included in the last)."""
+
+    lower: float
+    upper: float
+    n: int
+    confidence: float | None
+    accuracy: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "lower": self.lower,
+            "upper": self.upper,
+            "n": self.n,
+            "confidence": self.confidence,
+            "accuracy": self.accuracy,
+        }
+
+
+@dataclass(frozen=True)
+class CalibrationMetrics:
+    n_calls: int
+    no_call: int
+    no_call_rate: float | None
+    ece: float | None
+    brier: float | None
+    n_confident: int
+    confident_wrong: int
+    confident_wrong_share: float | None
+    confident_accuracy: float | None
+    bins: tuple[ReliabilityBin, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "n_calls": self.n_calls,
+            "no_call": self.no_call,
+            "no_call_rate": self.no_call_rate,
+            "ece": self.ece,
+            "brier": self.brier,
+            "confident_threshold": CONFIDENT,
+            "n_confident": self.n_confident,
+            "confident_wrong": self.confident_wrong,
+            "confident_wrong_share": self.confident_wrong_share,
+            "confident_accuracy": self.confident_accuracy,
+            "bins": [b.to_dict() for b in self.bins],
+        }
+
+
+@dataclass(frozen=True)
 class Evaluation:
-    """The result of ``evaluate_dataset``; ``to_dict()`` is the Evaluation JSON."""
+    """The result of ``evaluate_dataset``; ``to_dict()`` is the Evaluation JSON.
+
+    ``groups[column][value]`` is the ``Evaluation`` of that group's records.
+    """
 
     n_records: int
     confusion: dict[str, dict[str, int]]
@@ -60,24 +149,44 @@ class Evaluation:
     recall: dict[str, float]
     false_alarm_rate: float | None
     size: SizeMetrics
+    calibration: CalibrationMetrics
+    ball: dict[str, Any]
+    quality: dict[str, Any]
     records: tuple[RecordResult, ...]
     elapsed_s: float
     errors: tuple[dict[str, Any], ...] = ()
     run: dict[str, Any] = field(default_factory=dict)
+    groups: dict[str, dict[str, Evaluation]] = field(default_factory=dict)
 
-    def to_dict(self, *, include_records: bool = True) -> dict[str, Any]:
-        out: dict[str, Any] = {
+    def figures(self) -> dict[str, Any]:
+        """Every figure computed from the scored records: the summary of one group.
+
+        A figure added here comes out overall and per group alike.
+        """
+        return {
             "n_records": self.n_records,
             "confusion": self.confusion,
             "accuracy_race_healthy": self.accuracy_race_healthy,
             "recall": self.recall,
             "false_alarm_rate": self.false_alarm_rate,
             "size": self.size.to_dict(),
+            "calibration": self.calibration.to_dict(),
+            "ball": self.ball,
+            "quality": self.quality,
         }
+
+    def to_dict(self, *, include_records: bool = True) -> dict[str, Any]:
+        figures = self.figures()
+        out: dict[str, Any] = {name: figures.pop(name) for name in DESIGN_FIGURES}
         if include_records:
             out["records"] = [r.to_dict() for r in self.records if r.ok]
         out["elapsed_s"] = self.elapsed_s
         # Extras, beside the DESIGN.md fields.
+        out.update(figures)
+        out["groups"] = {
+            column: {value: group.figures() for value, group in groups.items()}
+            for column, groups in self.groups.items()
+        }
         out["n_errors"] = len(self.errors)
         out["errors"] = list(self.errors)
         out["run"] = dict(self.run)
@@ -98,8 +207,13 @@ def build_evaluation(
     elapsed_s: float,
     errors: Iterable[dict[str, Any]] = (),
     run: dict[str, Any] | None = None,
+    group_by: Sequence[str] = (),
 ) -> Evaluation:
-    """Score ``results`` (in manifest order); failed records go to ``errors``."""
+    """Score ``results`` (in manifest order); failed records go to ``errors``.
+
+    For each column of ``group_by``, every group of scored records (``group_records``)
+    is scored by this same function: each group gets every figure the whole run gets.
+    """
     ordered = tuple(sorted(results, key=lambda r: r.index))
     scored = [r for r in ordered if r.ok]
     failed = [
@@ -114,10 +228,20 @@ def build_evaluation(
         recall=recall(scored),
         false_alarm_rate=false_alarm_rate(scored),
         size=size_metrics(scored),
+        calibration=calibration_metrics(scored),
+        ball=ball_metrics(scored),
+        quality=quality_counts(scored),
         records=ordered,
         elapsed_s=round(float(elapsed_s), 3),
         errors=(*errors, *failed),
         run=dict(run or {}),
+        groups={
+            column: {
+                value: build_evaluation(members, elapsed_s=0.0)
+                for value, members in group_records(scored, column).items()
+            }
+            for column in dict.fromkeys(group_by)
+        },
     )
 
 
@@ -187,32 +311,129 @@ def spearman(x: Sequence[float], y: Sequence[float]) -> float | None:
     return _round(value) if math.isfinite(value) else None
 
 
-def group_metrics(results: Iterable[RecordResult], key: str) -> list[dict[str, Any]]:
-    """Per value of a manifest field: n, accuracy (prediction == label), no-call share."""
+def calibration_metrics(results: Iterable[RecordResult]) -> CalibrationMetrics:
+    """The calibration figures of scored ``results`` (module docstring)."""
+    scored = list(results)
+    calls = [
+        (float(r.confidence), r.predicted == r.label)
+        for r in scored
+        if r.predicted in CALLS and r.confidence is not None
+    ]
+    members: list[list[tuple[float, bool]]] = [[] for _ in range(N_BINS)]
+    for call in calls:
+        members[min(max(int(call[0] * N_BINS), 0), N_BINS - 1)].append(call)
+    n = len(calls)
+    ece = sum(
+        abs(sum(right for _, right in chosen) - sum(c for c, _ in chosen)) / n
+        for chosen in members
+        if chosen
+    )
+    confident = [right for confidence, right in calls if confidence >= CONFIDENT]
+    wrong = len(confident) - sum(confident)
+    no_call = sum(r.predicted == "no_call" for r in scored)
+    return CalibrationMetrics(
+        n_calls=n,
+        no_call=no_call,
+        no_call_rate=_share(no_call, len(scored)),
+        ece=None if n == 0 else _round(ece),
+        brier=None if n == 0 else _round(sum((c - right) ** 2 for c, right in calls) / n),
+        n_confident=len(confident),
+        confident_wrong=wrong,
+        confident_wrong_share=_share(wrong, n),
+        confident_accuracy=_share(sum(confident), len(confident)),
+        bins=tuple(
+            ReliabilityBin(
+                lower=_round(b / N_BINS),
+                upper=_round((b + 1) / N_BINS),
+                n=len(chosen),
+                confidence=_round(sum(c for c, _ in chosen) / len(chosen)) if chosen else None,
+                accuracy=_share(sum(right for _, right in chosen), len(chosen)),
+            )
+            for b, chosen in enumerate(members)
+        ),
+    )
+
+
+def ball_metrics(results: Iterable[RecordResult]) -> dict[str, Any]:
+    """Ball faults: recall, what the misses were called, confident race calls."""
+    balls = [r for r in results if r.label == "ball"]
+    misses = {v: 0 for v in VERDICTS if v != "ball"}
+    for r in balls:
+        if r.predicted != "ball":
+            misses[r.predicted or "no_call"] += 1
+    confident_race = sum(
+        r.predicted in ("outer", "inner") and r.confidence is not None and r.confidence >= CONFIDENT
+        for r in balls
+    )
+    return {
+        "n": len(balls),
+        "recall": _share(len(balls) - sum(misses.values()), len(balls)),
+        "misses": misses,
+        "confident_race_calls": confident_race,
+    }
+
+
+def quality_counts(results: Iterable[RecordResult]) -> dict[str, Any]:
+    """Records per quality flag, among those whose diagnosis carries a ``quality``."""
+    checked = [
+        r.diagnosis["quality"] for r in results if isinstance(r.diagnosis.get("quality"), dict)
+    ]
+    flags: dict[str, int] = {}
+    for quality in checked:
+        for flag in dict.fromkeys(quality.get("flags") or ()):
+            flags[str(flag)] = flags.get(str(flag), 0) + 1
+    return {
+        "n_checked": len(checked),
+        "n_failed": sum(quality.get("ok") is False for quality in checked),
+        "flags": dict(sorted(flags.items())),
+    }
+
+
+def group_records(results: Iterable[RecordResult], column: str) -> dict[str, list[RecordResult]]:
+    """The records of each value of a manifest column, in display order.
+
+    Keys are text: the value as the manifest gives it (numbers of the columns the
+    evaluation reads, such as ``load_hp``, without a trailing ``.0``), ``EMPTY_GROUP``
+    for an empty cell. ``label`` groups by the scored (lower-case) label; ``rpm`` and
+    ``fs`` by the value used (the manifest's, else the file's).
+    """
     groups: dict[Any, list[RecordResult]] = {}
     for r in results:
-        groups.setdefault(group_value(r, key), []).append(r)
-    rows = []
-    order = _label_order(groups) if key == "label" else sorted(groups, key=_sort_key)
-    for value in order:
-        members = groups[value]
-        rows.append(
-            {
-                "value": value,
-                "n": len(members),
-                "accuracy": _share(sum(r.predicted == r.label for r in members), len(members)),
-                "no_call": _share(sum(r.predicted == "no_call" for r in members), len(members)),
-            }
-        )
-    return rows
+        groups.setdefault(group_value(r, column), []).append(r)
+    order = _label_order(groups) if column == "label" else sorted(groups, key=_sort_key)
+    return {EMPTY_GROUP if value is None else str(value): groups[value] for value in order}
+
+
+def group_metrics(results: Iterable[RecordResult], key: str) -> list[dict[str, Any]]:
+    """Per value of a manifest field: n, accuracy (prediction == label), no-call share."""
+    return [
+        {
+            "value": None if value == EMPTY_GROUP else value,
+            "n": len(members),
+            "accuracy": _share(sum(r.predicted == r.label for r in members), len(members)),
+            "no_call": _share(sum(r.predicted == "no_call" for r in members), len(members)),
+        }
+        for value, members in group_records(results, key).items()
+    ]
 
 
 def group_value(result: RecordResult, key: str) -> Any:
-    if key == "label":
+    """The value of manifest column ``key`` for a record (None: empty)."""
+    columns = result.manifest.get("columns") or {}
+    if key in columns:
+        value = columns[key]
+    elif key == "label":
         return result.label
-    if key == "fs_hz":
-        return None if result.fs_hz is None else _compact(result.fs_hz)
-    value = result.manifest.get(key)
+    elif key == "file":
+        return result.file
+    elif key in ("fs", "fs_hz"):
+        value = result.fs_hz
+    elif key == "rpm":
+        value = result.rpm
+    elif key in KNOWN_COLUMNS:
+        value = result.manifest.get(key)
+    else:
+        value = None
     if isinstance(value, float):
         return _compact(value)
     return value if value not in ("", None) else None
@@ -223,11 +444,16 @@ def _compact(value: float) -> float | int:
 
 
 def _sort_key(value: Any) -> tuple[int, Any]:
+    """Numbers (and numeric text) ascending, then text, then the empty group."""
     if value is None:
         return (2, "")
     if isinstance(value, int | float):
         return (0, value)
-    return (1, str(value))
+    try:
+        number = float(value)
+    except ValueError:
+        return (1, str(value))
+    return (0, number) if math.isfinite(number) else (1, str(value))
 
 
 def _label_order(labels: Iterable[str]) -> list[str]:

@@ -2,10 +2,19 @@
 
 from __future__ import annotations
 
+import re
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from service.evaluation.metrics import VERDICTS, Evaluation, group_metrics
+from service.evaluation.metrics import (
+    CONFIDENT,
+    N_BINS,
+    VERDICTS,
+    CalibrationMetrics,
+    Evaluation,
+    group_metrics,
+)
 from service.evaluation.runner import RecordResult
 
 # (title, key of group_metrics) of the per-group tables.
@@ -22,20 +31,33 @@ MAX_EVIDENCE_LINES = 6
 
 
 def write_report(evaluation: Evaluation, path: Path) -> list[Path]:
-    """Write ``path`` (Markdown) and its figures ``<stem>_confusion.png`` and
-    ``<stem>_size.png`` beside it; returns the files written."""
+    """Write ``path`` (Markdown) and its figures beside it: ``<stem>_confusion.png``,
+    ``<stem>_size.png``, ``<stem>_reliability.png`` and, per ``--group-by`` column,
+    ``<stem>_reliability_<column>.png``; returns the files written."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    confusion_png = path.with_name(f"{path.stem}_confusion.png")
-    size_png = path.with_name(f"{path.stem}_size.png")
-    plot_confusion(evaluation, confusion_png)
-    plot_sizes(evaluation, size_png)
-    path.write_text(render_report(evaluation, figures=(confusion_png.name, size_png.name)))
-    return [path, confusion_png, size_png]
+    figures = {
+        "confusion": path.with_name(f"{path.stem}_confusion.png"),
+        "size": path.with_name(f"{path.stem}_size.png"),
+        "reliability": path.with_name(f"{path.stem}_reliability.png"),
+    }
+    plot_confusion(evaluation, figures["confusion"])
+    plot_sizes(evaluation, figures["size"])
+    plot_reliability({"all calls": evaluation.calibration}, figures["reliability"])
+    for column, groups in evaluation.groups.items():
+        png = path.with_name(f"{path.stem}_reliability_{_file_part(column)}.png")
+        curves = {value: group.calibration for value, group in groups.items()}
+        plot_reliability(curves, png, title=f"reliability by {column}")
+        figures[f"reliability {column}"] = png
+    path.write_text(
+        render_report(evaluation, figures={name: png.name for name, png in figures.items()})
+    )
+    return [path, *figures.values()]
 
 
-def render_report(evaluation: Evaluation, *, figures: tuple[str, str] | None = None) -> str:
-    """The report as Markdown text."""
+def render_report(evaluation: Evaluation, *, figures: Mapping[str, str] | None = None) -> str:
+    """The report as Markdown text; ``figures`` names the PNGs of ``write_report``."""
+    figures = figures or {}
     summary = evaluation.summary()
     run = summary["run"]
     lines = ["# bearing-cm evaluation", ""]
@@ -51,25 +73,17 @@ def render_report(evaluation: Evaluation, *, figures: tuple[str, str] | None = N
         "",
         "| metric | value |",
         "|---|---|",
-        f"| accuracy (healthy/outer/inner) | {_fmt(summary['accuracy_race_healthy'])} |",
-        f"| false-alarm rate | {_fmt(summary['false_alarm_rate'])} |",
     ]
-    lines += [f"| recall {label} | {_fmt(v)} |" for label, v in summary["recall"].items()]
-    size = summary["size"]
-    lines += [
-        f"| size: n | {size['n']} |",
-        f"| size: MAE (mm) | {_fmt(size['mae_mm'])} |",
-        f"| size: Spearman | {_fmt(size['spearman'])} |",
-        f"| size: 80 % interval coverage | {_fmt(size['coverage_80'])} |",
-        "",
-        "## Confusion matrix",
-        "",
-        "Rows: label; columns: prediction.",
-        "",
-    ]
+    lines += [f"| {name} | {value} |" for name, value in figure_rows(summary).items()]
+    lines += ["", "## Confusion matrix", "", "Rows: label; columns: prediction.", ""]
     lines += _confusion_table(summary["confusion"])
-    if figures is not None:
-        lines += ["", f"![confusion matrix]({figures[0]})", ""]
+    if "confusion" in figures:
+        lines += ["", f"![confusion matrix]({figures['confusion']})", ""]
+    lines += ["", "## Calibration", ""]
+    lines += _calibration_text(evaluation.calibration, figures.get("reliability"))
+    order = list(figure_rows(summary))
+    for column, groups in evaluation.groups.items():
+        lines += _group_section(column, groups, figures.get(f"reliability {column}"), order)
     lines += ["", "## Metrics per group", ""]
     scored = evaluation.scored
     for title, key in GROUPS:
@@ -83,9 +97,10 @@ def render_report(evaluation: Evaluation, *, figures: tuple[str, str] | None = N
             for row in rows
         ]
         lines.append("")
+    size = summary["size"]
     lines += ["## Size estimates", ""]
-    if figures is not None:
-        lines += [f"![estimated vs true size]({figures[1]})", ""]
+    if "size" in figures:
+        lines += [f"![estimated vs true size]({figures['size']})", ""]
     lines += [
         f"{size['n']} correctly classified defects with a known size and an estimate.",
         "",
@@ -105,6 +120,97 @@ def render_report(evaluation: Evaluation, *, figures: tuple[str, str] | None = N
             for e in evaluation.errors
         ]
     return "\n".join(lines).rstrip() + "\n"
+
+
+def figure_rows(figures: Mapping[str, Any]) -> dict[str, str]:
+    """Metric name -> formatted value, for the whole run or one group (``figures()``).
+
+    The summary table and every per-group table are built from these rows, so a figure
+    added here is reported overall and per group alike.
+    """
+    rows = {
+        "records": str(figures["n_records"]),
+        "accuracy (healthy/outer/inner)": _fmt(figures["accuracy_race_healthy"]),
+        "false-alarm rate": _fmt(figures["false_alarm_rate"]),
+    }
+    rows.update({f"recall {label}": _fmt(v) for label, v in figures["recall"].items()})
+    size = figures["size"]
+    rows.update(
+        {
+            "size: n": str(size["n"]),
+            "size: MAE (mm)": _fmt(size["mae_mm"]),
+            "size: Spearman": _fmt(size["spearman"]),
+            "size: 80 % interval coverage": _fmt(size["coverage_80"]),
+        }
+    )
+    cal = figures["calibration"]
+    at = f">= {cal['confident_threshold']}"
+    rows.update(
+        {
+            "calls": str(cal["n_calls"]),
+            "no_call (rate)": f"{cal['no_call']} ({_fmt(cal['no_call_rate'])})",
+            f"ECE ({N_BINS} bins)": _fmt(cal["ece"]),
+            "Brier score": _fmt(cal["brier"]),
+            f"calls at confidence {at}": str(cal["n_confident"]),
+            f"wrong calls at {at} (share of calls)": (
+                f"{cal['confident_wrong']} ({_fmt(cal['confident_wrong_share'])})"
+            ),
+            f"right among calls at {at}": _fmt(cal["confident_accuracy"]),
+        }
+    )
+    ball = figures["ball"]
+    if ball["n"]:
+        misses = ", ".join(f"{k} {v}" for k, v in ball["misses"].items() if v) or "none"
+        rows["ball: misses called"] = misses
+        rows[f"ball: called outer/inner at {at}"] = str(ball["confident_race_calls"])
+    quality = figures["quality"]
+    if quality["n_checked"]:
+        rows["quality: failed / checked"] = f"{quality['n_failed']} / {quality['n_checked']}"
+        rows.update({f"quality flag {k}": str(v) for k, v in quality["flags"].items()})
+    return rows
+
+
+def _group_section(
+    column: str, groups: Mapping[str, Evaluation], png: str | None, order: list[str]
+) -> list[str]:
+    """Every figure per value of ``column``: one table, one column per group; the rows
+    in the summary's ``order``."""
+    values = list(groups)
+    rows = {value: figure_rows(group.figures()) for value, group in groups.items()}
+    names = list(dict.fromkeys([*order, *(name for table in rows.values() for name in table)]))
+    lines = [
+        "",
+        f"## By {_escape(column)}",
+        "",
+        "| metric | " + " | ".join(_escape(v) for v in values) + " |",
+        "|---" * (len(values) + 1) + "|",
+    ]
+    lines += [
+        f"| {name} | " + " | ".join(rows[v].get(name, "-") for v in values) + " |" for name in names
+    ]
+    if png is not None:
+        lines += ["", f"![reliability by {_escape(column)}]({png})"]
+    for value, group in groups.items():
+        lines += ["", f"### {_escape(column)} = {_escape(value)}: confusion", ""]
+        lines += _confusion_table(group.confusion)
+    return lines
+
+
+def _calibration_text(cal: CalibrationMetrics, png: str | None) -> list[str]:
+    lines = [
+        f"Over the {cal.n_calls} calls (a no_call is not a call): confidence bin, mean "
+        "confidence, share right.",
+        "",
+    ]
+    if png is not None:
+        lines += [f"![reliability diagram]({png})", ""]
+    lines += ["| bin | n | mean confidence | share right |", "|---|---|---|---|"]
+    lines += [
+        f"| {b.lower:.1f}-{b.upper:.1f} | {b.n} | {_fmt(b.confidence)} | {_fmt(b.accuracy)} |"
+        for b in cal.bins
+        if b.n
+    ]
+    return lines
 
 
 def plot_confusion(evaluation: Evaluation, path: Path) -> None:
@@ -165,6 +271,68 @@ def plot_sizes(evaluation: Evaluation, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def plot_reliability(
+    curves: Mapping[str, CalibrationMetrics], path: Path, *, title: str = "reliability diagram"
+) -> None:
+    """Share right against mean confidence per confidence bin, with the counts.
+
+    One curve: bars over the bins; several (one per group): a line each.
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 5.0))
+    ax.plot([0, 1], [0, 1], "k--", linewidth=0.8, label="calibrated")
+    ax.axvline(CONFIDENT, color="grey", linewidth=0.6, linestyle=":")
+    drawn = False
+    for name, cal in curves.items():
+        bins = [b for b in cal.bins if b.n]
+        if not bins:
+            continue
+        drawn = True
+        label = f"{name} (n {cal.n_calls}, ECE {_fmt(cal.ece)})"
+        x = [b.confidence for b in bins]
+        y = [b.accuracy for b in bins]
+        if len(curves) == 1:
+            ax.bar(
+                [b.lower for b in bins],
+                y,
+                width=1.0 / N_BINS,
+                align="edge",
+                alpha=0.4,
+                edgecolor="C0",
+                label=label,
+            )
+            ax.plot(x, y, "o", color="C0")
+        else:
+            ax.plot(x, y, "o-", label=label)
+        for b in bins:
+            if len(curves) == 1:  # the count at the foot of its bar
+                ax.text(b.lower + 0.5 / N_BINS, 0.02, f"n {b.n}", ha="center", fontsize=7)
+            else:
+                ax.annotate(
+                    str(b.n),
+                    (b.confidence, b.accuracy),
+                    textcoords="offset points",
+                    xytext=(0, 5),
+                    ha="center",
+                    fontsize=7,
+                )
+    if not drawn:
+        ax.text(0.5, 0.5, "no calls", ha="center", va="center", transform=ax.transAxes)
+    ax.set_xlim(0, 1.02)
+    ax.set_ylim(0, 1.12)
+    ax.set_xlabel("confidence")
+    ax.set_ylabel("share of calls right")
+    ax.set_title(title)
+    ax.legend(loc="upper left", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _file_part(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", text)
 
 
 def _misclassified(r: RecordResult) -> list[str]:

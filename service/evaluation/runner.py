@@ -36,6 +36,7 @@ DIAGNOSIS_EXTRAS = (
     "signature_match",
     "notes",
     "algorithm_version",
+    "quality",  # {"ok", "flags", "message"}, when the diagnosis checked the record
 )
 
 

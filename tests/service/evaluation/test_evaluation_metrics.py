@@ -1,15 +1,19 @@
-"""The scores of a run, on hand-made results with known answers."""
+"""The scores of a run (confusion, sizing, calibration, groups), on hand-made results with
+known answers."""
 
 from __future__ import annotations
 
 import io
+from pathlib import Path
+from typing import Any
 
 import pytest
 
 from service.evaluation import build_evaluation
-from service.evaluation.metrics import spearman
+from service.evaluation.dataset import read_dataset
+from service.evaluation.metrics import EMPTY_GROUP, calibration_metrics, group_records, spearman
 from service.evaluation.progress import Progress
-from service.evaluation.runner import RecordResult
+from service.evaluation.runner import RecordResult, RecordTask, result_from_diagnosis
 
 
 def _result(
@@ -21,16 +25,20 @@ def _result(
     true_size: float | None = None,
     interval: tuple[float, float] | None = None,
     error: str | None = None,
+    confidence: float = 0.9,
+    manifest: dict[str, Any] | None = None,
+    quality: dict[str, Any] | None = None,
 ) -> RecordResult:
     return RecordResult(
         index=index,
         file=f"r{index}.npz",
         label=label,
         predicted=predicted,
-        confidence=None if predicted is None else 0.9,
+        confidence=None if predicted is None else confidence,
         size_mm=size,
         size_interval_mm=interval,
-        manifest={"row": index + 2, "fault_size_mm": true_size},
+        manifest={"row": index + 2, "fault_size_mm": true_size, **(manifest or {})},
+        diagnosis={} if quality is None else {"quality": quality},
         error=error,
     )
 
@@ -133,3 +141,147 @@ def test_progress_bar_draws_on_a_terminal_only() -> None:
     quiet.advance()
     quiet.close()
     assert pipe.getvalue() == ""
+
+
+def test_ten_calls_at_095_with_nine_right() -> None:
+    results = [_result(i, "outer", "outer", confidence=0.95) for i in range(9)]
+    results.append(_result(9, "outer", "inner", confidence=0.95))
+    cal = calibration_metrics(results)
+    assert cal.n_calls == 10
+    assert cal.ece == 0.05  # |0.9 - 0.95|, one bin
+    # 9 right at (0.95 - 1)^2, 1 wrong at 0.95^2.
+    assert cal.brier == pytest.approx((9 * 0.05**2 + 0.95**2) / 10, abs=1e-6)
+    assert (cal.n_confident, cal.confident_wrong) == (10, 1)
+    assert cal.confident_wrong_share == 0.1
+    assert cal.confident_accuracy == 0.9
+    bins = {b.lower: b for b in cal.bins}
+    assert len(cal.bins) == 10 and bins[0.9].n == 10 and bins[0.9].accuracy == 0.9
+    assert sum(b.n for b in cal.bins) == 10
+
+
+def test_ece_weights_the_bins_by_count_and_no_calls_are_not_calls() -> None:
+    # 4 calls at 0.25, 1 right (calibrated); 6 at 0.75, 3 right (off by 0.25).
+    results = [
+        _result(i, "inner", "inner" if i < 1 else "healthy", confidence=0.25) for i in range(4)
+    ]
+    results += [
+        _result(4 + i, "inner", "inner" if i < 3 else "outer", confidence=0.75) for i in range(6)
+    ]
+    # A no_call at any confidence is not a call: counted apart.
+    results += [
+        _result(10, "inner", "no_call", confidence=0.99),
+        _result(11, "healthy", "no_call", confidence=0.2),
+    ]
+    cal = calibration_metrics(results)
+    assert cal.n_calls == 10
+    assert cal.ece == pytest.approx(0.6 * 0.25, abs=1e-9)
+    # At 0.25: 1 right (0.75^2), 3 wrong (0.25^2); at 0.75: 3 right (0.25^2), 3 wrong (0.75^2).
+    assert cal.brier == pytest.approx((4 * 0.75**2 + 6 * 0.25**2) / 10, abs=1e-6)
+    assert (cal.no_call, cal.no_call_rate) == (2, pytest.approx(2 / 12, abs=1e-6))
+    assert (cal.n_confident, cal.confident_wrong, cal.confident_accuracy) == (0, 0, None)
+    assert cal.confident_wrong_share == 0.0
+
+
+def test_confident_wrong_counts_ball_called_race_and_labels_of_their_own() -> None:
+    results = [
+        _result(0, "ball", "outer", confidence=0.95),  # confident wrong, a ball fault called race
+        _result(1, "ball", "inner", confidence=0.9),  # 0.9 itself is confident
+        _result(2, "ball", "ball", confidence=1.0),  # right; 1.0 falls in the last bin
+        _result(3, "ball", "no_call", confidence=0.97),  # not a call
+        _result(4, "ball", "healthy", confidence=0.5),
+        _result(5, "normal", "healthy", confidence=0.99),  # a label of its own: never called right
+        _result(6, "healthy", "healthy", confidence=0.89),  # below the threshold
+    ]
+    evaluation = build_evaluation(results, elapsed_s=0.0)
+    cal = evaluation.calibration
+    assert cal.n_calls == 6 and cal.no_call == 1
+    assert (cal.n_confident, cal.confident_wrong) == (4, 3)
+    assert cal.confident_accuracy == 0.25
+    assert cal.confident_wrong_share == 0.5
+    assert cal.bins[-1].n == 4 and cal.bins[8].n == 1 and cal.bins[5].n == 1
+    assert evaluation.ball == {
+        "n": 5,
+        "recall": 0.2,
+        "misses": {"healthy": 1, "outer": 1, "inner": 1, "no_call": 1},
+        "confident_race_calls": 2,
+    }
+
+
+def test_no_calls_give_none_not_zero() -> None:
+    cal = calibration_metrics([_result(0, "outer", "no_call", confidence=0.4)])
+    assert (cal.n_calls, cal.ece, cal.brier, cal.confident_wrong_share) == (0, None, None, None)
+    assert cal.no_call_rate == 1.0
+
+
+def test_records_carry_quality_and_the_summary_counts_flags() -> None:
+    clipped = {"ok": False, "flags": ["clipping", "spikes"], "message": "clipped at 1.0"}
+    flat = {"ok": False, "flags": ["flat_line", "flat_line"], "message": "no signal"}
+    results = [
+        _result(0, "healthy", "no_call", confidence=0.0, quality=clipped),
+        _result(1, "healthy", "no_call", confidence=0.0, quality=flat),
+        _result(
+            2, "outer", "outer", confidence=0.9, quality={"ok": True, "flags": [], "message": ""}
+        ),
+        _result(3, "outer", "outer", confidence=0.9),  # a diagnosis of before the quality check
+    ]
+    data = build_evaluation(results, elapsed_s=0.0).to_dict()
+    assert data["quality"] == {
+        "n_checked": 3,
+        "n_failed": 2,
+        "flags": {"clipping": 1, "flat_line": 1, "spikes": 1},  # records, not mentions
+    }
+    assert data["records"][0]["quality"] == clipped
+    assert "quality" not in data["records"][3]
+
+
+def test_quality_goes_from_the_diagnosis_json_to_the_record(synthetic_dir: Path) -> None:
+    # The one path of in-process and --server runs: a Diagnosis JSON object.
+    spec = read_dataset(synthetic_dir).records[0]
+    task = RecordTask(index=0, spec=spec)
+    quality = {"ok": False, "flags": ["dc_only"], "message": "the record is a constant"}
+    diagnosis = {"verdict": "no_call", "confidence": 0.0, "quality": quality}
+    result = result_from_diagnosis(task, diagnosis, fs_hz=12000.0, rpm=1750.0)
+    assert result.to_dict()["quality"] == quality
+    without = result_from_diagnosis(
+        task, {"verdict": "healthy", "confidence": 0.8}, fs_hz=12000.0, rpm=1750.0
+    )
+    assert "quality" not in without.to_dict()
+
+
+def test_groups_hold_every_figure_of_their_records() -> None:
+    rows = [  # label, predicted, confidence, load_hp, grade
+        ("outer", "outer", 0.95, 0.0, "Y"),
+        ("outer", "inner", 0.95, 1.0, "N"),
+        ("healthy", "healthy", 0.6, 0.0, ""),
+        ("ball", "outer", 0.99, None, "Y"),
+        ("inner", "no_call", 0.3, 10.0, "N"),
+    ]
+    results = [
+        _result(
+            i, label, predicted, confidence=c, manifest={"load_hp": hp, "columns": {"grade": g}}
+        )
+        for i, (label, predicted, c, hp, g) in enumerate(rows)
+    ]
+    evaluation = build_evaluation(results, elapsed_s=2.0, group_by=["grade", "load_hp"])
+    data = evaluation.to_dict()
+    groups = data["groups"]
+    assert list(groups) == ["grade", "load_hp"]
+    # Numbers in numeric order (10 after 1), the empty group last and named so.
+    assert list(groups["load_hp"]) == ["0", "1", "10", EMPTY_GROUP]
+    assert list(groups["grade"]) == ["N", "Y", EMPTY_GROUP]
+    overall = {k: v for k, v in data.items() if k in groups["grade"]["Y"]}
+    assert set(overall) == set(groups["grade"]["Y"])  # the same fields as overall
+    y = groups["grade"]["Y"]
+    assert y["n_records"] == 2
+    assert y["confusion"]["ball"]["outer"] == 1
+    assert y["calibration"]["confident_wrong"] == 1 and y["ball"]["confident_race_calls"] == 1
+    assert y["calibration"]["ece"] == pytest.approx(abs(0.5 - 0.97), abs=1e-6)
+    n = groups["grade"]["N"]
+    assert n["calibration"]["n_calls"] == 1 and n["calibration"]["no_call"] == 1
+    assert n["calibration"]["brier"] == pytest.approx(0.95**2, abs=1e-6)
+    assert groups["load_hp"]["0"]["accuracy_race_healthy"] == 1.0
+    assert sum(g["n_records"] for g in groups["grade"].values()) == data["n_records"]
+    # A group's figures are build_evaluation's on the group's records.
+    members = group_records(evaluation.scored, "grade")["Y"]
+    assert y == build_evaluation(members, elapsed_s=0.0).figures()
+    assert "groups" not in y and "records" not in y

@@ -108,3 +108,18 @@ def test_limit_and_python_api(synthetic_dir: Path) -> None:
         evaluate_dataset(synthetic_dir, workers=2, server="http://127.0.0.1:9", api_key="k")
     with pytest.raises(ValueError, match="api_key"):
         evaluate_dataset(synthetic_dir, server="http://127.0.0.1:9")
+
+
+def test_in_process_records_carry_the_diagnosis_quality(
+    synthetic_dir: Path, in_process: Evaluation
+) -> None:
+    from model.diagnosis import diagnose
+    from service.evaluation import read_dataset
+    from service.evaluation.runner import decode_record
+
+    spec = read_dataset(synthetic_dir).records[0]
+    samples, fs_hz, rpm = decode_record(spec.path.read_bytes(), spec)
+    diagnosis = diagnose(
+        samples, fs_hz=fs_hz, geometry=spec.geometry, rpm=rpm, model_matching=False
+    ).to_dict()
+    assert in_process.records[0].to_dict().get("quality") == diagnosis.get("quality")

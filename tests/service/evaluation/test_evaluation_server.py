@@ -8,6 +8,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+import httpx
 import pytest
 from bcm_eval_server import Server
 from bcm_eval_synthetic import RECORDS, write_dataset
@@ -41,6 +42,13 @@ def test_server_gives_the_in_process_results(
     assert over_http.errors == ()
     assert _keys(over_http) == _keys(in_process)
     assert len({r.record_id for r in over_http.records}) == len(RECORDS)
+    # Each record carries the stored diagnosis' quality check as the API gives it.
+    for r in over_http.records:
+        stored = httpx.get(
+            f"{server.url}/v1/records/{r.record_id}/diagnosis",
+            headers={"Authorization": f"Bearer {key}"},
+        ).json()
+        assert r.to_dict().get("quality") == stored.get("quality")
     # A second run finds every record stored already: the same answers, nothing new stored.
     again = evaluate_dataset(synthetic_dir, server=server.url, api_key=key, model_matching=False)
     assert _keys(again) == _keys(in_process)
