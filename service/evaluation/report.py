@@ -367,6 +367,13 @@ def _misclassified(r: RecordResult) -> list[str]:
     notes = r.diagnosis.get("notes") or []
     if notes:
         lines += ["", "notes: " + "; ".join(_escape(str(n)) for n in notes)]
+    quality = r.diagnosis.get("quality") or {}
+    if quality.get("flags") or quality.get("ok") is False:
+        flags = ", ".join(str(f) for f in quality.get("flags") or ()) or "-"
+        lines += [
+            "",
+            f"record quality: {_escape(flags)}: {_escape(str(quality.get('message', '')))}",
+        ]
     lines.append("")
     return lines
 

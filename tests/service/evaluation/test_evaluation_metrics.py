@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from service.evaluation import build_evaluation
+from service.evaluation import build_evaluation, render_report
 from service.evaluation.dataset import read_dataset
 from service.evaluation.metrics import EMPTY_GROUP, calibration_metrics, group_records, spearman
 from service.evaluation.progress import Progress
@@ -224,7 +224,8 @@ def test_records_carry_quality_and_the_summary_counts_flags() -> None:
         ),
         _result(3, "outer", "outer", confidence=0.9),  # a diagnosis of before the quality check
     ]
-    data = build_evaluation(results, elapsed_s=0.0).to_dict()
+    evaluation = build_evaluation(results, elapsed_s=0.0)
+    data = evaluation.to_dict()
     assert data["quality"] == {
         "n_checked": 3,
         "n_failed": 2,
@@ -232,6 +233,9 @@ def test_records_carry_quality_and_the_summary_counts_flags() -> None:
     }
     assert data["records"][0]["quality"] == clipped
     assert "quality" not in data["records"][3]
+    text = render_report(evaluation)
+    assert "| quality: failed / checked | 2 / 3 |" in text and "| quality flag spikes | 1 |" in text
+    assert "record quality: clipping, spikes: clipped at 1.0" in text  # a missed record
 
 
 def test_quality_goes_from_the_diagnosis_json_to_the_record(synthetic_dir: Path) -> None:
