@@ -63,7 +63,8 @@ def _warn_of_labels_outside_vocabulary(evaluation: Any) -> None:
         print(
             f"bearing-cm evaluate: warning: label {label!r} ({count} record(s)) is not one of "
             f"{', '.join(LABELS)}: it is in the confusion and recall, not in "
-            "accuracy_race_healthy, the false-alarm rate or the size figures",
+            "accuracy_race_healthy, the false-alarm rate or the size figures; "
+            "a call on it is a wrong call in the calibration figures",
             file=sys.stderr,
         )
 
