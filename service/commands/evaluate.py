@@ -1,4 +1,4 @@
-"""``bearing-cm evaluate DIR``: score a labelled dataset directory (see DESIGN.md).
+"""``bearing-cm evaluate DIR``: score a labelled dataset directory (see README.md).
 
 Exit status: 0 when every manifest row was scored, 1 when some rows or records could
 not be (they are listed on stderr and in the JSON's ``errors``), 2 when the dataset

@@ -1,9 +1,10 @@
 """Reading a dataset directory: ``manifest.csv``, optional ``bearings.csv``, the records.
 
-The format is the one of DESIGN.md. Every manifest row becomes either a ``RecordSpec``
-(ready to evaluate) or a ``RowProblem`` that names the row and says what is wrong with it;
-one bad row never stops the others. Only a manifest that cannot be read at all (no file,
-no header, a required column absent from the header) raises ``DatasetError``.
+The format is the one of README.md ("The dataset directory"). Every manifest row becomes
+either a ``RecordSpec`` (ready to evaluate) or a ``RowProblem`` that names the row and says
+what is wrong with it; one bad row never stops the others. Only a manifest that cannot be
+read at all (no file, no header, a required column absent from the header) raises
+``DatasetError``.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The scores of a run: confusion matrix, accuracy, recall, false alarms, sizing.
 
-Definitions (DESIGN.md, Evaluation JSON):
+Definitions (README.md, "The Evaluation JSON"):
 
 * ``confusion[true][predicted]``: counts; every true label gets all five verdicts.
 * ``accuracy_race_healthy``: share of records labelled healthy, outer or inner whose
@@ -59,8 +59,8 @@ LABELS = ("healthy", *FAULTS)
 CALLS = LABELS  # the verdicts that are a call; no_call is not
 N_BINS = 10  # equal-width confidence bins of the ECE and the reliability diagram
 CONFIDENT = 0.9  # "a confident call" from here up
-# The fields of the Evaluation JSON that DESIGN.md lists first, in order.
-DESIGN_FIGURES = (
+# The fields the Evaluation JSON has first, in this order (its original contract).
+CONTRACT_FIGURES = (
     "n_records",
     "confusion",
     "accuracy_race_healthy",
@@ -177,11 +177,11 @@ class Evaluation:
 
     def to_dict(self, *, include_records: bool = True) -> dict[str, Any]:
         figures = self.figures()
-        out: dict[str, Any] = {name: figures.pop(name) for name in DESIGN_FIGURES}
+        out: dict[str, Any] = {name: figures.pop(name) for name in CONTRACT_FIGURES}
         if include_records:
             out["records"] = [r.to_dict() for r in self.records if r.ok]
         out["elapsed_s"] = self.elapsed_s
-        # Extras, beside the DESIGN.md fields.
+        # Extras, after the original fields.
         out.update(figures)
         out["groups"] = {
             column: {value: group.figures() for value, group in groups.items()}
