@@ -65,7 +65,15 @@ def make_engine(url: str) -> Engine:
         )
         event.listen(engine, "connect", _sqlite_pragmas)
         return engine
-    return create_engine(url, pool_pre_ping=True, pool_size=POOL_SIZE, max_overflow=POOL_OVERFLOW)
+    # UTC sessions: timestamptz comes back in the session's zone, and a year-1 or
+    # year-9999 instant (service.timestamps) shifted out of years 1-9999 cannot be read.
+    return create_engine(
+        url,
+        pool_pre_ping=True,
+        pool_size=POOL_SIZE,
+        max_overflow=POOL_OVERFLOW,
+        connect_args={"options": "-c timezone=UTC"},
+    )
 
 
 @lru_cache(maxsize=8)

@@ -9,7 +9,6 @@ import uuid
 from typing import Annotated
 
 from fastapi import APIRouter, Body, Query, status
-from pydantic import AwareDatetime
 
 from service.auth.deps import ReadPrincipal, WritePrincipal
 from service.deps import SessionDep, SettingsDep, WorkerPoolDep
@@ -24,6 +23,7 @@ from service.diagnoses.schemas import (
 )
 from service.problems import problem_responses
 from service.routing import TransactionRoute
+from service.timestamps import Instant
 
 router = APIRouter(tags=["diagnoses"], route_class=TransactionRoute)
 
@@ -34,11 +34,11 @@ Cursor = Annotated[
     str | None, Query(description="next_cursor of the previous page; omit for the first.")
 ]
 Since = Annotated[
-    AwareDatetime | None,
+    Instant | None,
     Query(description="Only records measured at or after this time (with a time zone)."),
 ]
 Until = Annotated[
-    AwareDatetime | None,
+    Instant | None,
     Query(description="Only records measured before this time (with a time zone)."),
 ]
 

@@ -7,7 +7,6 @@ from typing import Annotated
 
 from fastapi import APIRouter, Header, Query, Response, status
 from fastapi.responses import FileResponse
-from pydantic import AwareDatetime
 
 from service.auth.deps import ReadPrincipal, WritePrincipal
 from service.deps import SessionDep, SettingsDep, WorkerPoolDep
@@ -17,6 +16,7 @@ from service.records.repository import RecordFilters
 from service.records.schemas import RecordMetadata, RecordPage, RecordWithDiagnosis
 from service.records.upload import UploadDep
 from service.routing import TransactionRoute
+from service.timestamps import Instant
 
 router = APIRouter(prefix="/records", tags=["records"], route_class=TransactionRoute)
 
@@ -104,12 +104,8 @@ def list_records(
     settings: SettingsDep,
     point_id: Annotated[uuid.UUID | None, Query(description="Only this point's.")] = None,
     asset_id: Annotated[uuid.UUID | None, Query(description="Only this asset's.")] = None,
-    since: Annotated[
-        AwareDatetime | None, Query(description="measured_at >= since (ISO 8601).")
-    ] = None,
-    until: Annotated[
-        AwareDatetime | None, Query(description="measured_at < until (ISO 8601).")
-    ] = None,
+    since: Annotated[Instant | None, Query(description="measured_at >= since (ISO 8601).")] = None,
+    until: Annotated[Instant | None, Query(description="measured_at < until (ISO 8601).")] = None,
     verdict: Annotated[
         str | None,
         Query(

@@ -6,7 +6,9 @@ import uuid
 from datetime import datetime
 from typing import Any, Literal
 
-from pydantic import AwareDatetime, BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field
+
+from service.timestamps import Instant
 
 Units = Literal["g", "m/s^2"]
 RawDtype = Literal["float32", "float64"]
@@ -44,7 +46,7 @@ class RecordMetadata(BaseModel):
         allow_inf_nan=False,
         description="Radial load on the bearing, N (default: the point's).",
     )
-    measured_at: AwareDatetime | None = Field(
+    measured_at: Instant | None = Field(
         default=None,
         description="When the record was measured, ISO 8601 with a time zone (default: now).",
     )

@@ -58,6 +58,7 @@ from service.records.schemas import (
 from service.records.upload import Upload
 from service.storage import BlobStore
 from service.storage.npy_blocks import NpyBlocks
+from service.timestamps import utc_instant
 from service.workers import WorkerPool
 
 logger = logging.getLogger("bearing_cm.records")
@@ -488,4 +489,8 @@ def decode_cursor(cursor: str) -> repository.Position:
         raise Unprocessable(f"cursor {cursor!r} is not a cursor this API returned") from exc
     if position.measured_at.tzinfo is None:
         raise Unprocessable(f"cursor {cursor!r} is not a cursor this API returned")
-    return position
+    try:
+        measured_at_utc = utc_instant(position.measured_at)
+    except ValueError as exc:
+        raise Unprocessable(f"cursor {cursor!r}: {exc}") from None
+    return repository.Position(measured_at_utc, position.id)

@@ -6,9 +6,10 @@ import uuid
 from datetime import datetime
 from typing import Any, Literal
 
-from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from service.diagnoses.schemas import DiagnosisRead
+from service.timestamps import Instant
 
 
 class SimulationRequest(BaseModel):
@@ -47,7 +48,7 @@ class SimulationRequest(BaseModel):
     point_id: uuid.UUID | None = Field(
         default=None, description="Point the stored record belongs to (with store)."
     )
-    measured_at: AwareDatetime | None = Field(
+    measured_at: Instant | None = Field(
         default=None, description="Timestamp of the stored record (default: now)."
     )
 
