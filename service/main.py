@@ -10,6 +10,7 @@ from fastapi import APIRouter, FastAPI
 
 from service import __doc__ as service_doc
 from service.assets.router import router as assets_router
+from service.auth.router import router as keys_router
 from service.bearings.router import router as bearings_router
 from service.config import Settings, get_settings
 from service.db import make_engine
@@ -85,4 +86,5 @@ def _v1_router() -> APIRouter:
     v1.include_router(diagnoses_router)
     v1.include_router(spectra_router)
     v1.include_router(simulations_router)
+    v1.include_router(keys_router)
     return v1

@@ -1,7 +1,8 @@
 """Authentication dependencies: every route but ``/health`` takes one of these.
 
-``ReadPrincipal``: any valid key. ``WritePrincipal``: a key with the write role (a read
-key gets 403). A missing, malformed, unknown or revoked key gets 401 with
+``ReadPrincipal``: any valid key. ``WritePrincipal``: a key with the write (or admin)
+role (a read key gets 403). ``AdminPrincipal``: an admin key (any other gets 403). A
+missing, malformed, unknown or revoked key gets 401 with
 ``WWW-Authenticate: Bearer``.
 """
 
@@ -16,7 +17,15 @@ from service.auth.service import Principal, authenticate
 from service.deps import SessionDep
 from service.errors import Forbidden, Unauthorized
 
-__all__ = ["Principal", "ReadPrincipal", "WritePrincipal", "get_principal", "require_write"]
+__all__ = [
+    "AdminPrincipal",
+    "Principal",
+    "ReadPrincipal",
+    "WritePrincipal",
+    "get_principal",
+    "require_admin",
+    "require_write",
+]
 
 _bearer = HTTPBearer(
     auto_error=False,
@@ -57,5 +66,15 @@ def require_write(principal: Annotated[Principal, Depends(get_principal)]) -> Pr
     return principal
 
 
+def require_admin(principal: Annotated[Principal, Depends(get_principal)]) -> Principal:
+    """The caller, who must hold an admin key of its organization."""
+    if not principal.is_admin:
+        raise Forbidden(
+            f"this API key has the {principal.role} role; managing keys needs an admin key"
+        )
+    return principal
+
+
 ReadPrincipal = Annotated[Principal, Depends(get_principal)]
 WritePrincipal = Annotated[Principal, Depends(require_write)]
+AdminPrincipal = Annotated[Principal, Depends(require_admin)]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import uuid
 from dataclasses import dataclass
+from datetime import UTC, datetime
 from typing import Literal
 
 from sqlalchemy import Engine
@@ -15,8 +16,9 @@ from service.auth.tokens import generate_token, token_matches, token_prefix
 from service.db import session_scope
 from service.orm.organizations import ApiKey, Organization
 
-Role = Literal["read", "write"]
-ROLES: tuple[Role, ...] = ("read", "write")
+# admin: write, and manage the organization's keys (list, create, revoke)
+Role = Literal["read", "write", "admin"]
+ROLES: tuple[Role, ...] = ("read", "write", "admin")
 DEFAULT_ORGANIZATION = "default"
 
 
@@ -30,7 +32,11 @@ class Principal:
 
     @property
     def can_write(self) -> bool:
-        return self.role == "write"
+        return self.role in ("write", "admin")
+
+    @property
+    def is_admin(self) -> bool:
+        return self.role == "admin"
 
 
 @dataclass(frozen=True)
@@ -38,10 +44,16 @@ class CreatedKey:
     """A key just created; ``token`` exists nowhere else and is shown once."""
 
     token: str
-    key_id: uuid.UUID
-    organization_id: uuid.UUID
+    row: ApiKey
     organization_name: str
-    role: Role
+
+    @property
+    def organization_id(self) -> uuid.UUID:
+        return self.row.organization_id
+
+    @property
+    def role(self) -> Role:
+        return self.row.role  # type: ignore[return-value]
 
 
 def get_or_create_organization(session: Session, name: str) -> Organization:
@@ -60,20 +72,27 @@ def create_key(
     """Create a key of ``role`` for the organization (created when missing)."""
     if role not in ROLES:
         raise ValueError(f"role must be one of {ROLES}, got {role!r}")
-    org = get_or_create_organization(session, organization)
+    return _add_key(session, get_or_create_organization(session, organization), role, name)
+
+
+def create_key_for(
+    session: Session, org_id: uuid.UUID, *, role: Role, name: str | None
+) -> CreatedKey:
+    """Create a key of ``role`` for the existing organization ``org_id``."""
+    org = session.get(Organization, org_id)
+    if org is None:
+        raise LookupError(f"no organization {org_id}")
+    return _add_key(session, org, role, name)
+
+
+def _add_key(session: Session, org: Organization, role: Role, name: str | None) -> CreatedKey:
     new = generate_token()
     key = ApiKey(
         organization_id=org.id, prefix=new.prefix, key_sha256=new.sha256, role=role, name=name
     )
     session.add(key)
     session.flush()
-    return CreatedKey(
-        token=new.token,
-        key_id=key.id,
-        organization_id=org.id,
-        organization_name=org.name,
-        role=role,
-    )
+    return CreatedKey(token=new.token, row=key, organization_name=org.name)
 
 
 def authenticate(session: Session, token: str) -> Principal | None:
@@ -84,8 +103,26 @@ def authenticate(session: Session, token: str) -> Principal | None:
     key = repository.get_active_key_by_prefix(session, prefix)
     if key is None or not token_matches(token, key.key_sha256):
         return None
-    role: Role = "write" if key.role == "write" else "read"
+    role: Role = key.role if key.role in ROLES else "read"  # type: ignore[assignment]
     return Principal(org_id=key.organization_id, role=role, key_id=key.id)
+
+
+def list_keys(session: Session, org_id: uuid.UUID | None = None) -> list[ApiKey]:
+    """The keys of an organization (every organization's when None), revoked ones too."""
+    return repository.list_keys(session, org_id)
+
+
+def revoke_key(session: Session, ref: str, *, org_id: uuid.UUID | None = None) -> ApiKey | None:
+    """Revoke the key whose id or prefix is ``ref``; None when there is no such key.
+
+    A revoked key gets 401 on its next request in every process: each request looks
+    its key up in the database, nothing caches it. Revoking twice keeps the first time.
+    """
+    key = repository.find_key(session, ref, org_id)
+    if key is not None and key.revoked_at is None:
+        key.revoked_at = datetime.now(UTC)
+        session.flush()
+    return key
 
 
 def bootstrap(engine: Engine) -> CreatedKey | None:

@@ -6,7 +6,7 @@ import uuid
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import JSON, CheckConstraint, Float, ForeignKey, Index, String, Uuid
+from sqlalchemy import JSON, CheckConstraint, Float, ForeignKey, Index, Integer, String, Text, Uuid
 from sqlalchemy.orm import Mapped, mapped_column
 
 from service.orm.base import Base
@@ -72,3 +72,35 @@ class SignatureLibraryEntry(Base):
     algorithm_version: Mapped[str] = mapped_column(String(64))
     payload: Mapped[dict[str, Any]] = mapped_column(JSON)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
+class DiagnosisJob(Base):
+    """The diagnosis a record awaits: the durable queue every API process takes work from.
+
+    One row per record, added with it in one transaction. ``pending`` rows are claimed
+    (``attempts`` + 1, ``claimed_by``, a lease until ``lease_expires_at`` that the holder
+    renews while it works); a holder that dies stops renewing, and once its lease has
+    expired any process claims the row again. ``attempts`` fences a holder whose lease
+    was taken over: only the current claim may end the job. ``done`` and ``failed`` rows
+    are settled; ``last_error`` says what went wrong last.
+    """
+
+    __tablename__ = "diagnosis_jobs"
+    __table_args__ = (
+        CheckConstraint("status IN ('pending', 'done', 'failed')", name="status"),
+        Index("ix_diagnosis_jobs_status_lease", "status", "lease_expires_at"),
+    )
+
+    record_id: Mapped[uuid.UUID] = mapped_column(
+        ForeignKey("records.id", ondelete="CASCADE"), primary_key=True
+    )
+    organization_id: Mapped[uuid.UUID] = mapped_column(
+        ForeignKey("organizations.id", ondelete="CASCADE")
+    )
+    status: Mapped[str] = mapped_column(String(16), default="pending")
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    lease_expires_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+    claimed_by: Mapped[str | None] = mapped_column(String(200))
+    last_error: Mapped[str | None] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)

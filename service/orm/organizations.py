@@ -30,7 +30,7 @@ class ApiKey(Base):
     """An API key: only its SHA-256 hash is kept; the prefix finds it without a scan."""
 
     __tablename__ = "api_keys"
-    __table_args__ = (CheckConstraint("role IN ('read', 'write')", name="role"),)
+    __table_args__ = (CheckConstraint("role IN ('read', 'write', 'admin')", name="role"),)
 
     id: Mapped[uuid.UUID] = mapped_column(Uuid, primary_key=True, default=new_id)
     organization_id: Mapped[uuid.UUID] = mapped_column(

@@ -5,7 +5,7 @@ from __future__ import annotations
 from service.orm.assets import Asset, Point
 from service.orm.base import Base
 from service.orm.bearings import Bearing
-from service.orm.diagnoses import Diagnosis, SignatureLibraryEntry
+from service.orm.diagnoses import Diagnosis, DiagnosisJob, SignatureLibraryEntry
 from service.orm.organizations import ApiKey, Organization
 from service.orm.records import Record
 
@@ -15,6 +15,7 @@ __all__ = [
     "Base",
     "Bearing",
     "Diagnosis",
+    "DiagnosisJob",
     "Organization",
     "Point",
     "Record",

@@ -11,7 +11,7 @@ import re
 import numpy as np
 import pytest
 
-from tests.service.conftest import add_diagnosis_row
+from tests.service.conftest import add_diagnosis_row, make_key
 from tests.service.test_auth import api_routes
 
 BEARING = "6205-2RS JEM SKF"
@@ -23,7 +23,13 @@ def _store_only(app, settings):  # type: ignore[no-untyped-def]
 
 
 @pytest.fixture
-def acme_objects(client, app, auth) -> dict[str, str]:  # type: ignore[no-untyped-def]
+def other_key(app) -> str:  # type: ignore[no-untyped-def]
+    """Globex's admin key: it may manage keys, so a key route's 404 is about the key."""
+    return make_key(app, org="globex", role="admin")
+
+
+@pytest.fixture
+def acme_objects(client, app, auth, write_key) -> dict[str, str]:  # type: ignore[no-untyped-def]
     """One object of each kind in organization acme, by path-parameter name."""
     bearing = client.post(
         "/v1/bearings",
@@ -55,7 +61,16 @@ def acme_objects(client, app, auth) -> dict[str, str]:  # type: ignore[no-untype
         "asset_id": asset["id"],
         "point_id": point["id"],
         "record_id": record.json()["id"],
+        "key_id": _key_id(app, write_key),
     }
+
+
+def _key_id(app, token: str) -> str:  # type: ignore[no-untyped-def]
+    from service.auth.service import list_keys
+    from service.db import session_scope
+
+    with session_scope(app.state.engine) as session:
+        return next(str(k.id) for k in list_keys(session) if token.startswith(k.prefix + "_"))
 
 
 # bodies for write routes with an id in the path, so that validation passes and the
