@@ -56,7 +56,27 @@ class Settings(BaseSettings):
     diagnose_on_ingest: bool = Field(
         default=True,
         description="Diagnose each record in its POST (else it is stored with diagnosis "
-        "pending, to be diagnosed by POST /v1/records/{id}/diagnoses).",
+        "pending, for the diagnosis queue).",
+    )
+    diagnosis_queue: bool = Field(
+        default=True,
+        description="This process takes pending diagnoses from the queue in the database "
+        "(records stored without one, or whose diagnosis died with its process).",
+    )
+    queue_poll_s: float = Field(
+        default=1.0, gt=0, description="How often the queue is polled for pending work, s."
+    )
+    diagnosis_lease_s: float = Field(
+        default=30.0,
+        gt=0,
+        description="How long a claimed diagnosis stays claimed without its holder renewing "
+        "the claim (every third of it); a dead holder's work is taken over after this, s.",
+    )
+    diagnosis_attempts: int = Field(
+        default=3,
+        ge=1,
+        description="Attempts at a record's diagnosis before it is failed (a process that "
+        "dies, e.g. out of memory, counts as one).",
     )
     # diagnoses, spectra, simulations
     diagnosis_workers: int | None = Field(

@@ -14,6 +14,7 @@ from service.auth.router import router as keys_router
 from service.bearings.router import router as bearings_router
 from service.config import Settings, get_settings
 from service.db import make_engine
+from service.diagnoses.queue import DiagnosisQueue
 from service.diagnoses.router import router as diagnoses_router
 from service.errors import install_error_handlers
 from service.health.router import router as health_router
@@ -42,6 +43,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.worker_pool = (
         WorkerPool(workers=workers, database_url=settings.database_url) if workers else None
     )
+    app.state.diagnosis_queue = DiagnosisQueue(
+        app.state.engine, lambda: app.state.settings, app.state.worker_pool
+    )
     install_error_handlers(app)
     app.include_router(health_router)
     app.include_router(_v1_router())
@@ -52,13 +56,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 @asynccontextmanager
 async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     pool: WorkerPool | None = app.state.worker_pool
+    queue: DiagnosisQueue = app.state.diagnosis_queue
     if pool is not None:
         # here, in the event loop's thread, before any request thread exists: the
         # workers are forked (see service.workers); blocking the loop is fine at startup
         pool.start()
+    queue.start()  # its threads after the fork
     try:
         yield
     finally:
+        queue.stop()
         if pool is not None:
             pool.shutdown()
 

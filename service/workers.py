@@ -16,10 +16,10 @@ worker died, or when the lifespan runs in a thread, as in ``TestClient``) uses t
 forkserver start method with the service modules preloaded.
 
 A worker that dies (kill -9, the OOM killer) breaks the whole executor: every task in
-flight on it fails with :class:`WorkerFailed` (503; an ingest keeps its record and says
-``diagnosis_status: failed``, to be re-run by ``POST /v1/records/{id}/diagnoses``), and
-the next task runs on a new pool. Work is never retried here: the task in flight may be
-the one that exhausted the memory.
+flight on it fails with :class:`WorkerFailed` (503; an ingest keeps its record and gives
+its diagnosis back to the queue, ``service.diagnoses.queue``, which bounds the attempts),
+and the next task runs on a new pool. Work is never retried here: the task in flight may
+be the one that exhausted the memory.
 
 A worker reads the record's blob itself (only the path is pickled) and reaches the
 signature libraries through its own engine on the service's database. A library it does

@@ -7,11 +7,11 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import Select, func, select
+from sqlalchemy import Select, and_, func, or_, select, update
 from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.orm import Session
 
-from service.orm.diagnoses import Diagnosis, SignatureLibraryEntry
+from service.orm.diagnoses import Diagnosis, DiagnosisJob, SignatureLibraryEntry
 from service.records.repository import Position, is_latest_diagnosis, keyset_page
 
 
@@ -27,6 +27,134 @@ class DiagnosisFilters:
     until: datetime | None = None
     min_confidence: float | None = None
     latest_only: bool = True
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A process's hold on a record's diagnosis; ``attempt`` fences it against a takeover."""
+
+    record_id: uuid.UUID
+    organization_id: uuid.UUID
+    attempt: int
+    worker: str
+
+
+def add_job(
+    session: Session,
+    record_id: uuid.UUID,
+    org_id: uuid.UUID,
+    *,
+    now: datetime,
+    claim_for: str | None,
+    lease_until: datetime | None,
+) -> Claim | None:
+    """Queue the diagnosis of a new record; claimed at once by ``claim_for`` when given."""
+    session.add(
+        DiagnosisJob(
+            record_id=record_id,
+            organization_id=org_id,
+            status="pending",
+            attempts=1 if claim_for else 0,
+            claimed_by=claim_for,
+            lease_expires_at=lease_until if claim_for else None,
+            created_at=now,
+            updated_at=now,
+        )
+    )
+    session.flush()
+    return Claim(record_id, org_id, 1, claim_for) if claim_for else None
+
+
+def claim_next(
+    session: Session, *, worker: str, now: datetime, lease_until: datetime
+) -> Claim | None:
+    """Claim the oldest pending job that nobody holds (or whose lease has expired).
+
+    PostgreSQL: the row is locked with ``FOR UPDATE SKIP LOCKED``, so concurrent
+    claimers take different rows and never wait for each other. SQLite (which ignores
+    the clause) runs the one ``UPDATE`` under its database write lock; the lease
+    condition is repeated there so the statement is atomic on its own.
+    """
+    claimable = and_(
+        DiagnosisJob.status == "pending",
+        or_(DiagnosisJob.lease_expires_at.is_(None), DiagnosisJob.lease_expires_at < now),
+    )
+    oldest = (
+        select(DiagnosisJob.record_id)
+        .where(claimable)
+        .order_by(DiagnosisJob.created_at, DiagnosisJob.record_id)
+        .limit(1)
+        .with_for_update(skip_locked=True)
+    )
+    statement = (
+        update(DiagnosisJob)
+        # '=' a scalar subquery, evaluated once; under 'IN' PostgreSQL may run it again
+        # for each row it scans, and each run locks and returns one more row
+        .where(DiagnosisJob.record_id == oldest.scalar_subquery(), claimable)
+        .values(
+            attempts=DiagnosisJob.attempts + 1,
+            claimed_by=worker,
+            lease_expires_at=lease_until,
+            updated_at=now,
+        )
+        .returning(DiagnosisJob.record_id, DiagnosisJob.organization_id, DiagnosisJob.attempts)
+        .execution_options(synchronize_session=False)
+    )
+    row = session.execute(statement).first()
+    return None if row is None else Claim(row[0], row[1], row[2], worker)
+
+
+def _held(claim: Claim) -> Any:
+    return and_(
+        DiagnosisJob.record_id == claim.record_id,
+        DiagnosisJob.attempts == claim.attempt,
+        DiagnosisJob.claimed_by == claim.worker,
+        DiagnosisJob.status == "pending",
+    )
+
+
+def renew_lease(session: Session, claim: Claim, *, now: datetime, lease_until: datetime) -> bool:
+    """Extend a held claim; False when it was taken over or settled meanwhile."""
+    statement = (
+        update(DiagnosisJob)
+        .where(_held(claim))
+        .values(lease_expires_at=lease_until, updated_at=now)
+        .execution_options(synchronize_session=False)
+    )
+    return bool(session.execute(statement).rowcount)  # type: ignore[attr-defined]
+
+
+def end_job(
+    session: Session,
+    claim: Claim,
+    *,
+    status: str,
+    now: datetime,
+    error: str | None = None,
+    retry_at: datetime | None = None,
+) -> bool:
+    """Settle a held job (``done`` or ``failed``), or give it back (``pending``, claimable
+    from ``retry_at``); False when the claim was taken over meanwhile."""
+    values: dict[str, Any] = {"status": status, "lease_expires_at": retry_at, "updated_at": now}
+    if error is not None:
+        values["last_error"] = error[:2000]
+    statement = (
+        update(DiagnosisJob)
+        .where(_held(claim))
+        .values(**values)
+        .execution_options(synchronize_session=False)
+    )
+    return bool(session.execute(statement).rowcount)  # type: ignore[attr-defined]
+
+
+def settle_job(session: Session, record_id: uuid.UUID, *, now: datetime) -> None:
+    """Mark a record's job done (a re-run has diagnosed it), whoever held it."""
+    session.execute(
+        update(DiagnosisJob)
+        .where(DiagnosisJob.record_id == record_id, DiagnosisJob.status != "done")
+        .values(status="done", lease_expires_at=None, updated_at=now)
+        .execution_options(synchronize_session=False)
+    )
 
 
 def add_diagnosis(session: Session, row: Diagnosis) -> Diagnosis:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import uuid
 from dataclasses import dataclass
-from datetime import datetime
+from datetime import UTC, datetime
 
 import numpy as np
 from sqlalchemy.orm import Session
@@ -221,6 +221,8 @@ def rerun_diagnosis(
         load_n=load_n,
         model_matching=model_matching,
     )
+    # the record is diagnosed: a queued or failed diagnosis of it is settled
+    repository.settle_job(session, record.id, now=row.created_at or datetime.now(UTC))
     return read_diagnosis(row)
 
 

@@ -12,7 +12,7 @@ from typing import Any
 from sqlalchemy import ColumnElement, Select, and_, exists, or_, select
 from sqlalchemy.orm import Session, aliased
 
-from service.orm.diagnoses import Diagnosis
+from service.orm.diagnoses import Diagnosis, DiagnosisJob
 from service.orm.records import Record
 
 
@@ -113,6 +113,20 @@ def latest_diagnoses(
         )
     )
     return {row.record_id: row for row in rows}
+
+
+def job_statuses(
+    session: Session, org_id: uuid.UUID, record_ids: Sequence[uuid.UUID]
+) -> dict[uuid.UUID, str]:
+    """The diagnosis-queue status (pending, done, failed) of each of ``record_ids``."""
+    if not record_ids:
+        return {}
+    rows = session.execute(
+        select(DiagnosisJob.record_id, DiagnosisJob.status).where(
+            DiagnosisJob.organization_id == org_id, DiagnosisJob.record_id.in_(record_ids)
+        )
+    )
+    return {row.record_id: row.status for row in rows}
 
 
 def list_records(

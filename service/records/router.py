@@ -10,6 +10,7 @@ from fastapi.responses import FileResponse
 
 from service.auth.deps import ReadPrincipal, WritePrincipal
 from service.deps import SessionDep, SettingsDep, WorkerPoolDep
+from service.diagnoses.queue import QueueDep
 from service.problems import problem_responses
 from service.records import service
 from service.records.repository import RecordFilters
@@ -69,6 +70,7 @@ def create_record(
     session: SessionDep,
     settings: SettingsDep,
     pool: WorkerPoolDep,
+    queue: QueueDep,
     upload: UploadDep,
     metadata: Annotated[RecordMetadata, Query()],
     response: Response,
@@ -90,6 +92,7 @@ def create_record(
         idempotency_key=idempotency_key,
         settings=settings,
         pool=pool,
+        queue=queue,
     )
     response.headers["Location"] = f"/v1/records/{ingested.record.id}"
     if ingested.replayed:

@@ -91,8 +91,9 @@ class RecordWithDiagnosis(RecordRead):
     """A record and its latest diagnosis."""
 
     diagnosis_status: DiagnosisStatus = Field(
-        description="done: ``diagnosis`` holds the latest diagnosis; pending: none yet; "
-        "failed: the diagnosis could not be computed (the record is stored)."
+        description="done: ``diagnosis`` holds the latest diagnosis; pending: queued or "
+        "running (a diagnosis that died is run again); failed: the diagnosis could not be "
+        "computed (the record is stored; a re-run may still diagnose it)."
     )
     diagnosis: dict[str, Any] | None = Field(
         description="The latest diagnosis (see GET /v1/records/{id}/diagnosis), or null."

@@ -16,13 +16,14 @@ import binascii
 import hashlib
 import json
 import logging
+import os
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pydantic import ValidationError
 from sqlalchemy.exc import IntegrityError
@@ -32,6 +33,8 @@ from model.bearing import BearingGeometry, fault_frequencies
 from service.assets.service import get_point
 from service.bearings.service import geometry_for, resolve_bearing
 from service.config import Settings
+from service.diagnoses import repository as diagnoses_repository
+from service.diagnoses.repository import Claim
 from service.errors import (
     NotFound,
     PayloadTooLarge,
@@ -60,6 +63,9 @@ from service.storage import BlobStore
 from service.storage.npy_blocks import NpyBlocks
 from service.timestamps import utc_instant
 from service.workers import WorkerPool
+
+if TYPE_CHECKING:
+    from service.diagnoses.queue import DiagnosisQueue
 
 logger = logging.getLogger("bearing_cm.records")
 
@@ -284,25 +290,35 @@ def with_diagnosis(
 def _diagnose(
     session: Session,
     record: Record,
+    claim: Claim | None,
     samples: NpyBlocks | None,
     settings: Settings,
     pool: WorkerPool | None,
 ) -> RecordWithDiagnosis:
-    """Run the diagnosis of a committed record; its failure leaves the record stored."""
-    from service.diagnoses.service import run_diagnosis
+    """Run the claimed diagnosis of a committed record; a failure leaves the record stored
+    (and, unless the record cannot be diagnosed, its job to the queue)."""
+    from service.diagnoses.queue import run_claimed
 
-    if not settings.diagnose_on_ingest:
+    if claim is None:
         return with_diagnosis(record, None)
-    try:
-        row = run_diagnosis(
-            session, record, settings=settings, pool=pool, load_n=None, samples=samples
-        )
-        session.flush()
-    except Exception:
-        logger.exception("diagnosis of record %s failed; the record is stored", record.id)
-        session.rollback()
-        return with_diagnosis(record, None, status="failed")
-    return with_diagnosis(record, row)
+    status, row = run_claimed(
+        session, claim, settings=settings, pool=pool, record=record, samples=samples
+    )
+    return with_diagnosis(record, row, status=status)  # type: ignore[arg-type]
+
+
+def with_diagnoses(
+    session: Session, org_id: uuid.UUID, records: list[Record]
+) -> list[RecordWithDiagnosis]:
+    """``records`` with their latest diagnoses, or the state of their queued diagnosis."""
+    ids = [r.id for r in records]
+    latest = repository.latest_diagnoses(session, org_id, ids)
+    statuses = repository.job_statuses(session, org_id, ids)
+    reads = []
+    for r in records:
+        status = None if r.id in latest else statuses.get(r.id)
+        reads.append(with_diagnosis(r, latest.get(r.id), status=status))  # type: ignore[arg-type]
+    return reads
 
 
 def _replay(session: Session, existing: Record, fingerprint: str, key: str) -> Ingested:
@@ -311,8 +327,8 @@ def _replay(session: Session, existing: Record, fingerprint: str, key: str) -> I
             f"Idempotency-Key {key!r} was already used for a different record "
             f"({existing.id}); use a new key for a new record"
         )
-    latest = repository.latest_diagnoses(session, existing.organization_id, [existing.id])
-    return Ingested(record=with_diagnosis(existing, latest.get(existing.id)), replayed=True)
+    (read,) = with_diagnoses(session, existing.organization_id, [existing])
+    return Ingested(record=read, replayed=True)
 
 
 def ingest_record(
@@ -324,8 +340,14 @@ def ingest_record(
     idempotency_key: str | None,
     settings: Settings,
     pool: WorkerPool | None,
+    queue: DiagnosisQueue | None,
 ) -> Ingested:
-    """Decode, validate, store and diagnose one uploaded record (in a worker of ``pool``)."""
+    """Decode, validate, store and diagnose one uploaded record (in a worker of ``pool``).
+
+    The record is committed with its queued diagnosis, claimed by this request when it
+    diagnoses on ingest (``queue`` renews the claim meanwhile); otherwise, or if this
+    process dies first, the diagnosis queue of whichever process gets to it runs it.
+    """
     form = _validated(upload.fields, "form") if upload.fields else None
     meta = _merge(query, form, "form")
     decoded = _open(upload, meta, settings)
@@ -401,8 +423,17 @@ def ingest_record(
         idempotency_key=idempotency_key,
         request_sha256=fingerprint,
     )
+    worker = queue.worker if queue is not None else f"ingest:{os.getpid()}"
     try:
         repository.add_record(session, record)
+        claim = diagnoses_repository.add_job(
+            session,
+            record.id,
+            org_id,
+            now=now,
+            claim_for=worker if settings.diagnose_on_ingest else None,
+            lease_until=datetime.now(UTC) + timedelta(seconds=settings.diagnosis_lease_s),
+        )
         # committed here, not at the end of the request: the 201 promise is about the
         # record, and the diagnosis below must not hold SQLite's write lock
         session.commit()
@@ -422,7 +453,14 @@ def ingest_record(
     # way the samples are never held whole in the server (a record decoded whole goes here)
     del decoded
     samples = NpyBlocks(store.path(blob.key)) if pool is None else None
-    return Ingested(record=_diagnose(session, record, samples, settings, pool), replayed=False)
+    if claim is not None and queue is not None:
+        queue.hold(claim)
+    try:
+        read = _diagnose(session, record, claim, samples, settings, pool)
+    finally:
+        if claim is not None and queue is not None:
+            queue.drop(claim)
+    return Ingested(record=read, replayed=False)
 
 
 def get_record(session: Session, org_id: uuid.UUID, record_id: uuid.UUID) -> Record:
@@ -436,9 +474,8 @@ def get_record(session: Session, org_id: uuid.UUID, record_id: uuid.UUID) -> Rec
 def get_record_with_diagnosis(
     session: Session, org_id: uuid.UUID, record_id: uuid.UUID
 ) -> RecordWithDiagnosis:
-    record = get_record(session, org_id, record_id)
-    latest = repository.latest_diagnoses(session, org_id, [record.id])
-    return with_diagnosis(record, latest.get(record.id))
+    (read,) = with_diagnoses(session, org_id, [get_record(session, org_id, record_id)])
+    return read
 
 
 def list_records(
@@ -453,8 +490,7 @@ def list_records(
     after = decode_cursor(cursor) if cursor else None
     rows = repository.list_records(session, org_id, filters, after=after, limit=limit + 1)
     page, more = rows[:limit], len(rows) > limit
-    latest = repository.latest_diagnoses(session, org_id, [r.id for r in page])
-    items = [with_diagnosis(r, latest.get(r.id)) for r in page]
+    items = with_diagnoses(session, org_id, page)
     next_cursor = (
         encode_cursor(repository.Position(page[-1].measured_at, page[-1].id)) if more else None
     )

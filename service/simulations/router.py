@@ -6,6 +6,7 @@ from fastapi import APIRouter, status
 
 from service.auth.deps import WritePrincipal
 from service.deps import SessionDep, SettingsDep, WorkerPoolDep
+from service.diagnoses.queue import QueueDep
 from service.routing import TransactionRoute
 from service.simulations import service
 from service.simulations.schemas import SimulationRead, SimulationRequest
@@ -25,6 +26,9 @@ def create_simulation(
     session: SessionDep,
     settings: SettingsDep,
     pool: WorkerPoolDep,
+    queue: QueueDep,
 ) -> SimulationRead:
     """Simulate a bearing for a bounded duration; summarise it, optionally store it as a record."""
-    return service.run_simulation(session, principal.org_id, request, settings=settings, pool=pool)
+    return service.run_simulation(
+        session, principal.org_id, request, settings=settings, pool=pool, queue=queue
+    )

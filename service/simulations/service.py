@@ -5,7 +5,7 @@ from __future__ import annotations
 import io
 import math
 import uuid
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from sqlalchemy.orm import Session
@@ -29,6 +29,9 @@ from service.records.upload import Upload
 from service.simulations.schemas import SimulationRead, SimulationRequest
 from service.workers import WorkerPool, run_call
 
+if TYPE_CHECKING:
+    from service.diagnoses.queue import DiagnosisQueue
+
 # The simulator's default start-up transient is at most this long (see simulate_batch).
 _MAX_TRANSIENT_S = 1.0
 
@@ -40,6 +43,7 @@ def run_simulation(
     *,
     settings: Settings,
     pool: WorkerPool | None,
+    queue: DiagnosisQueue | None = None,
 ) -> SimulationRead:
     """Simulate the case of ``request`` (in a worker of ``pool``, which loads numba); with
     ``store``, keep it as a record and diagnose it."""
@@ -72,7 +76,9 @@ def run_simulation(
         raise Unprocessable(f"the simulation failed: {exc}") from exc
     if not request.store:
         return SimulationRead(summary=summary, record_id=None, measured_at=None, diagnosis=None)
-    return _store(session, org_id, request, result, summary, settings=settings, pool=pool)
+    return _store(
+        session, org_id, request, result, summary, settings=settings, pool=pool, queue=queue
+    )
 
 
 def rk4_steps(request: SimulationRequest) -> int:
@@ -110,6 +116,7 @@ def _store(
     *,
     settings: Settings,
     pool: WorkerPool | None,
+    queue: DiagnosisQueue | None = None,
 ) -> SimulationRead:
     # the ordinary ingest path: the same checks, durable storage and diagnosis as a POST
     buffer = io.BytesIO()
@@ -136,6 +143,7 @@ def _store(
         idempotency_key=None,
         settings=settings,
         pool=pool,
+        queue=queue,
     )
     stored = ingested.record
     diagnosis = (

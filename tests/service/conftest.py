@@ -10,10 +10,16 @@ import pytest
 @pytest.fixture
 def settings(database_url: str, tmp_path: Path):  # type: ignore[no-untyped-def]
     """The test database and a private blob directory; diagnoses in the request thread
-    (test_workers.py runs the worker pool)."""
+    (test_workers.py runs the worker pool), and only the uploads' own: no background
+    diagnosis of queued records (test_queue.py runs the queue)."""
     from service.config import Settings
 
-    return Settings(database_url=database_url, data_dir=tmp_path / "data", diagnosis_workers=0)
+    return Settings(
+        database_url=database_url,
+        data_dir=tmp_path / "data",
+        diagnosis_workers=0,
+        diagnosis_queue=False,
+    )
 
 
 def make_key(app, *, org: str = "acme", role: str = "write") -> str:  # type: ignore[no-untyped-def]

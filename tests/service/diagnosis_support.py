@@ -51,8 +51,10 @@ def post_record(
     measured_at: datetime | None = None,
     point_id: str | None = None,
     load_n: float | None = LOAD_N,
+    status: str = "done",
 ) -> dict[str, Any]:
-    """POST a synthetic ``kind`` (outer, inner, healthy) record; return the 201 body."""
+    """POST a synthetic ``kind`` (outer, inner, healthy) record; return the 201 body,
+    whose ``diagnosis_status`` must be ``status``."""
     params: dict[str, Any] = {"fs_hz": FS_HZ, "rpm": RPM, "units": "m/s^2"}
     if point_id is None:
         params["bearing"] = BEARING
@@ -70,7 +72,7 @@ def post_record(
     )
     assert response.status_code == 201, response.text
     body: dict[str, Any] = response.json()
-    assert body["diagnosis_status"] == "done", body
+    assert body["diagnosis_status"] == status, body
     return body
 
 

@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import uuid
+
 from alembic import command
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
@@ -32,3 +34,58 @@ def test_schema_matches_tables_alembic_check(database_url: str) -> None:
         diff = compare_metadata(MigrationContext.configure(connection), Base.metadata)
     engine.dispose()
     assert diff == []
+
+
+def test_0004_queues_the_records_stored_before_it(database_url: str) -> None:
+    from datetime import UTC, datetime
+
+    from sqlalchemy import text
+
+    engine = make_engine(database_url)
+    now = datetime.now(UTC).replace(tzinfo=None).isoformat(sep=" ")
+    ids = {"diagnosed": uuid.uuid4(), "undiagnosed": uuid.uuid4()}
+    org = uuid.uuid4()
+
+    def key(value: uuid.UUID) -> str:  # Uuid columns: 32 hex digits on SQLite
+        return value.hex if engine.dialect.name == "sqlite" else str(value)
+
+    try:
+        downgrade(database_url, "0003")
+        with engine.begin() as connection:
+            connection.execute(
+                text("INSERT INTO organizations (id, name, created_at) VALUES (:id, 'm', :t)"),
+                {"id": key(org), "t": now},
+            )
+            for record_id in ids.values():
+                connection.execute(
+                    text(
+                        "INSERT INTO records (id, organization_id, bearing_name, fs_hz, rpm, "
+                        "units, n_samples, source_format, measured_at, created_at, blob_key, "
+                        "blob_sha256, blob_bytes) VALUES (:id, :org, 'b', 1, 1, 'g', 1, 'raw', "
+                        ":t, :t, 'k', 's', 1)"
+                    ),
+                    {"id": key(record_id), "org": key(org), "t": now},
+                )
+            connection.execute(
+                text(
+                    "INSERT INTO diagnoses (id, record_id, organization_id, measured_at, "
+                    "verdict, confidence, fault_frequencies_hz, evidence, signature_match, "
+                    "details, algorithm_version, parameters, created_at) VALUES (:id, :r, "
+                    ":org, :t, 'healthy', 1, '{}', '[]', '{}', '{}', 'v', '{}', :t)"
+                ),
+                {"id": key(uuid.uuid4()), "r": key(ids["diagnosed"]), "org": key(org), "t": now},
+            )
+        migrate(database_url)
+        with engine.connect() as connection:
+            jobs = dict(
+                connection.execute(text("SELECT record_id, status FROM diagnosis_jobs")).all()
+            )
+        assert {str(k).replace("-", ""): v for k, v in jobs.items()} == {
+            ids["diagnosed"].hex: "done",
+            ids["undiagnosed"].hex: "pending",
+        }
+    finally:
+        migrate(database_url)
+        with engine.begin() as connection:
+            connection.execute(text("DELETE FROM organizations"))
+        engine.dispose()

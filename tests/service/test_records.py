@@ -728,14 +728,20 @@ def test_failed_diagnosis_leaves_the_record_stored(
         raise RuntimeError("engine down")
 
     monkeypatch.setattr(diagnoses, "run_diagnosis", broken)
-    app.state.settings = settings  # diagnose on ingest
+    # diagnose on ingest; the first failure goes back to the queue, the last is final
+    app.state.settings = settings.model_copy(update={"diagnosis_attempts": 2})
     response = _post_raw(client, auth, _signal())
     assert response.status_code == 201, response.text
     record = response.json()
-    assert record["diagnosis_status"] == "failed" and record["diagnosis"] is None
+    assert record["diagnosis_status"] == "pending" and record["diagnosis"] is None
     got = client.get(f"/v1/records/{record['id']}", headers=auth).json()
     assert got["diagnosis_status"] == "pending"
     np.testing.assert_array_equal(_samples(client, auth, record["id"]), _signal().astype(float))
+    app.state.settings = settings.model_copy(update={"diagnosis_attempts": 1})
+    last = _post_raw(client, auth, _signal(seed=1)).json()
+    assert last["diagnosis_status"] == "failed" and last["diagnosis"] is None
+    got = client.get(f"/v1/records/{last['id']}", headers=auth).json()
+    assert got["diagnosis_status"] == "failed"
 
 
 # --- end to end ----------------------------------------------------------------------

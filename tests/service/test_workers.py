@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import sys
 import threading
 import time
@@ -26,7 +27,14 @@ from tests.service.conftest import bearer, make_key
 from tests.service.diagnosis_support import BEARING, FS_HZ, RPM, post_record
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "reliability"))
-from bcm_live import PG_URL_ENV, record_samples, running_server, upload_record
+from bcm_live import (
+    PG_URL_ENV,
+    LiveServer,
+    record_samples,
+    running_server,
+    temporary_database,
+    upload_record,
+)
 
 # identifiers and times that differ between two diagnoses of equal records
 _RUN_FIELDS = ("id", "record_id", "created_at", "measured_at")
@@ -138,7 +146,8 @@ def test_a_worker_killed_during_a_diagnosis_loses_no_record_and_a_rerun_works(
     response = out[0]
     assert response.status_code == 201, response.text
     record = response.json()
-    assert record["diagnosis_status"] == "failed" and record["diagnosis"] is None
+    # given back to the queue (which this app does not run)
+    assert record["diagnosis_status"] == "pending" and record["diagnosis"] is None
     stored = pool_client.get(f"/v1/records/{record['id']}", headers=pool_auth)
     assert stored.status_code == 200 and stored.json()["diagnosis_status"] == "pending"
 
@@ -158,6 +167,36 @@ def test_a_worker_killed_during_a_diagnosis_loses_no_record_and_a_rerun_works(
     latest = pool_client.get(f"/v1/records/{record['id']}", headers=pool_auth).json()
     assert latest["diagnosis_status"] == "done"
     assert pool.rebuilds == 2
+
+
+@pytest.mark.slow
+def test_a_record_whose_worker_was_killed_is_diagnosed_again_by_the_queue(
+    pool_client, pool_auth, pool_app
+) -> None:
+    pool = pool_app.state.worker_pool
+    post_record(pool_client, pool_auth, "outer")  # the workers exist, the library is stored
+    pool_app.state.settings = pool_app.state.settings.model_copy(
+        update={"diagnosis_queue": True, "queue_poll_s": 0.2}
+    )
+    thread, done, out = _in_thread(lambda: _post_long(pool_client, pool_auth, 60.0))
+    killed = _kill_busy_worker(pool, done)
+    thread.join(timeout=300)
+    assert killed is not None, "the diagnosis ended before a worker could be killed"
+    record = out[0].json()
+    assert out[0].status_code == 201 and record["diagnosis_status"] == "pending", record
+    body = _wait_diagnosed(pool_client, pool_auth, record["id"])
+    assert body["diagnosis"]["parameters"]["n_samples"] == record["n_samples"]
+
+
+def _wait_diagnosed(client: Any, auth: dict[str, str], record_id: str) -> dict[str, Any]:
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        body: dict[str, Any] = client.get(f"/v1/records/{record_id}", headers=auth).json()
+        if body["diagnosis_status"] != "pending":
+            assert body["diagnosis_status"] == "done", body
+            return body
+        time.sleep(0.25)
+    raise AssertionError(f"record {record_id} still pending after 300 s")
 
 
 # --- a live server ---------------------------------------------------------------------
@@ -217,3 +256,100 @@ def test_live_server_workers_exit_when_the_server_is_killed(live_kind: str) -> N
         os.kill(server.pid, signal.SIGKILL)  # the server only, not its process group
         _gone, alive = psutil.wait_procs(workers, timeout=10)
         assert alive == [], f"orphaned workers: {alive}"
+
+
+_QUEUE_ENV = {
+    "BCM_DIAGNOSIS_WORKERS": "1",
+    "BCM_DIAGNOSIS_LEASE_S": "3",
+    "BCM_QUEUE_POLL_S": "0.2",
+}
+
+
+def _busy_child(server_pid: int, timeout_s: float) -> bool:
+    """Wait until a worker of the server has used 0.3 s of CPU since it was first seen."""
+    start: dict[int, float] = {}
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for child in psutil.Process(server_pid).children(recursive=True):
+            try:
+                used = sum(child.cpu_times()[:2])
+            except psutil.NoSuchProcess:
+                continue
+            if used - start.setdefault(child.pid, used) > 0.3:
+                return True
+        time.sleep(0.01)
+    return False
+
+
+@pytest.mark.slow
+def test_live_server_killed_mid_diagnosis_diagnoses_the_record_after_restart(
+    live_kind: str,
+) -> None:
+    with running_server(live_kind, env=_QUEUE_ENV) as server:
+        key = server.create_key("acme")
+        long_samples = record_samples(7, duration_s=60.0)
+        with httpx.Client(base_url=server.url) as client:
+            warm = upload_record(client, key, record_samples(0, duration_s=2.0), timeout_s=600)
+            assert warm.status_code == 201 and warm.json()["diagnosis_status"] == "done"
+
+        def upload() -> Any:
+            with httpx.Client(base_url=server.url) as client:
+                try:
+                    return upload_record(client, key, long_samples, timeout_s=600)
+                except httpx.HTTPError as exc:
+                    return exc
+
+        thread, _, out = _in_thread(upload)
+        assert _busy_child(server.pid, 120), "the long record's diagnosis never started"
+        server.kill()  # the server and its workers, mid-diagnosis
+        thread.join(timeout=60)
+        assert isinstance(out[0], httpx.HTTPError), out[0]  # no answer came
+        server.start()
+        with httpx.Client(base_url=server.url) as client:
+            items = client.get("/v1/records", headers=bearer(key)).json()["items"]
+            (record,) = [r for r in items if r["n_samples"] == long_samples.size]
+            assert record["diagnosis_status"] == "pending"  # committed, not diagnosed
+            body = _wait_diagnosed(client, bearer(key), record["id"])
+            assert body["diagnosis"]["parameters"]["n_samples"] == long_samples.size
+
+
+@pytest.mark.slow
+def test_two_live_servers_on_one_database_share_the_queue_without_double_work(
+    live_kind: str, tmp_path: Path
+) -> None:
+    from sqlalchemy import create_engine, text
+
+    env = {**_QUEUE_ENV, "BCM_DIAGNOSE_ON_INGEST": "false"}
+    with temporary_database(live_kind, tmp_path) as url:
+        replicas = [LiveServer(url, tmp_path / "data", env=env) for _ in range(2)]
+        try:
+            for replica in replicas:
+                replica.start()
+            key = replicas[0].create_key("acme")
+            with httpx.Client(base_url=replicas[0].url) as client:
+                ids = []
+                for seed in range(10):
+                    response = upload_record(client, key, record_samples(seed, duration_s=2.0))
+                    assert response.status_code == 201, response.text
+                    assert response.json()["diagnosis_status"] == "pending"
+                    ids.append(response.json()["id"])
+            with httpx.Client(base_url=replicas[1].url) as client:
+                for record_id in ids:
+                    _wait_diagnosed(client, bearer(key), record_id)
+            engine = create_engine(url)
+            with engine.connect() as connection:
+                per_record = connection.execute(
+                    text("SELECT record_id, COUNT(*) FROM diagnoses GROUP BY record_id")
+                ).all()
+                jobs = connection.execute(
+                    text("SELECT status, attempts, claimed_by FROM diagnosis_jobs")
+                ).all()
+            engine.dispose()
+        finally:
+            for replica in replicas:
+                replica.kill()
+    assert len(per_record) == 10 and {n for _, n in per_record} == {1}  # no double work
+    assert {(status, attempts) for status, attempts, _ in jobs} == {("done", 1)}
+    # both replicas took work: a claim names host:pid:token of its process
+    holders = {claimed_by.rsplit(":", 1)[0] for _, _, claimed_by in jobs}
+    assert holders == {f"{socket.gethostname()}:{r.pid}" for r in replicas}, holders
