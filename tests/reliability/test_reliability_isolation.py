@@ -38,8 +38,27 @@ def openapi(live_server: LiveServer) -> dict[str, Any]:
 
 
 @pytest.fixture(scope="module")
-def owned(live_server: LiveServer, write_key: str, openapi: dict[str, Any]) -> dict[str, str]:
+def admin_keys(live_server: LiveServer) -> tuple[str, str]:
+    """Admin keys of organizations A and B: they also write, and may manage keys, so the
+    answers of the key routes are about ownership too."""
+    return (
+        live_server.create_key("reliability-a", "admin"),
+        live_server.create_key("reliability-b", "admin"),
+    )
+
+
+@pytest.fixture(scope="module")
+def owned(
+    live_server: LiveServer,
+    write_key: str,
+    admin_keys: tuple[str, str],
+    openapi: dict[str, Any],
+) -> dict[str, str]:
     """Objects of organization A, one of each kind an ``{id}`` route can name."""
+    spare = live_server.create_key("reliability-a", "read")  # the one DELETE revokes
+    keys = httpx.get(f"{live_server.url}/v1/keys", headers=_auth(admin_keys[0]), timeout=60)
+    assert keys.status_code == 200, keys.text
+    key_id = next(k["id"] for k in keys.json()["items"] if spare.startswith(k["prefix"] + "_"))
     with httpx.Client(base_url=live_server.url, headers=_auth(write_key), timeout=300) as c:
         bearing = c.post(
             "/v1/bearings",
@@ -71,6 +90,7 @@ def owned(live_server: LiveServer, write_key: str, openapi: dict[str, Any]) -> d
         "asset_id": asset.json()["id"],
         "point_id": point.json()["id"],
         "record_id": record.json()["id"],
+        "key_id": key_id,
     }
 
 
@@ -109,8 +129,7 @@ def _call(
 
 def test_every_id_route_answers_404_to_another_organization(
     live_server: LiveServer,
-    write_key: str,
-    other_write_key: str,
+    admin_keys: tuple[str, str],
     openapi: dict[str, Any],
     owned: dict[str, str],
 ) -> None:
@@ -118,10 +137,8 @@ def test_every_id_route_answers_404_to_another_organization(
     assert len(operations) >= 8, operations
     leaks, owner_failures = [], []
     with (
-        httpx.Client(base_url=live_server.url, headers=_auth(write_key), timeout=300) as mine,
-        httpx.Client(
-            base_url=live_server.url, headers=_auth(other_write_key), timeout=300
-        ) as other,
+        httpx.Client(base_url=live_server.url, headers=_auth(admin_keys[0]), timeout=300) as mine,
+        httpx.Client(base_url=live_server.url, headers=_auth(admin_keys[1]), timeout=300) as other,
     ):
         for n, (method, path) in enumerate(operations):
             if not _call(mine, method, path, owned, n).is_success:
