@@ -7,16 +7,17 @@ from typing import Annotated
 
 from fastapi import APIRouter, Header, Query, Response, status
 from fastapi.responses import FileResponse
-from pydantic import AwareDatetime
 
 from service.auth.deps import ReadPrincipal, WritePrincipal
 from service.deps import SessionDep, SettingsDep, WorkerPoolDep
+from service.diagnoses.queue import QueueDep
 from service.problems import problem_responses
 from service.records import service
 from service.records.repository import RecordFilters
 from service.records.schemas import RecordMetadata, RecordPage, RecordWithDiagnosis
 from service.records.upload import UploadDep
 from service.routing import TransactionRoute
+from service.timestamps import Instant
 
 router = APIRouter(prefix="/records", tags=["records"], route_class=TransactionRoute)
 
@@ -69,6 +70,7 @@ def create_record(
     session: SessionDep,
     settings: SettingsDep,
     pool: WorkerPoolDep,
+    queue: QueueDep,
     upload: UploadDep,
     metadata: Annotated[RecordMetadata, Query()],
     response: Response,
@@ -90,6 +92,7 @@ def create_record(
         idempotency_key=idempotency_key,
         settings=settings,
         pool=pool,
+        queue=queue,
     )
     response.headers["Location"] = f"/v1/records/{ingested.record.id}"
     if ingested.replayed:
@@ -104,12 +107,8 @@ def list_records(
     settings: SettingsDep,
     point_id: Annotated[uuid.UUID | None, Query(description="Only this point's.")] = None,
     asset_id: Annotated[uuid.UUID | None, Query(description="Only this asset's.")] = None,
-    since: Annotated[
-        AwareDatetime | None, Query(description="measured_at >= since (ISO 8601).")
-    ] = None,
-    until: Annotated[
-        AwareDatetime | None, Query(description="measured_at < until (ISO 8601).")
-    ] = None,
+    since: Annotated[Instant | None, Query(description="measured_at >= since (ISO 8601).")] = None,
+    until: Annotated[Instant | None, Query(description="measured_at < until (ISO 8601).")] = None,
     verdict: Annotated[
         str | None,
         Query(

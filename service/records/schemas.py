@@ -6,7 +6,9 @@ import uuid
 from datetime import datetime
 from typing import Any, Literal
 
-from pydantic import AwareDatetime, BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field
+
+from service.timestamps import Instant
 
 Units = Literal["g", "m/s^2"]
 RawDtype = Literal["float32", "float64"]
@@ -44,7 +46,7 @@ class RecordMetadata(BaseModel):
         allow_inf_nan=False,
         description="Radial load on the bearing, N (default: the point's).",
     )
-    measured_at: AwareDatetime | None = Field(
+    measured_at: Instant | None = Field(
         default=None,
         description="When the record was measured, ISO 8601 with a time zone (default: now).",
     )
@@ -89,8 +91,9 @@ class RecordWithDiagnosis(RecordRead):
     """A record and its latest diagnosis."""
 
     diagnosis_status: DiagnosisStatus = Field(
-        description="done: ``diagnosis`` holds the latest diagnosis; pending: none yet; "
-        "failed: the diagnosis could not be computed (the record is stored)."
+        description="done: ``diagnosis`` holds the latest diagnosis; pending: queued or "
+        "running (a diagnosis that died is run again); failed: the diagnosis could not be "
+        "computed (the record is stored; a re-run may still diagnose it)."
     )
     diagnosis: dict[str, Any] | None = Field(
         description="The latest diagnosis (see GET /v1/records/{id}/diagnosis), or null."
