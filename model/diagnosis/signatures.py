@@ -93,24 +93,51 @@ Fixed choices (decided from the physics before any evaluation)
 * The load acts along x, where accelerometers usually sit (over the load zone); the
   pattern is taken from the x response.
 
+One library per bearing, across speeds
+--------------------------------------
+A signature is read in shaft orders: the fault and modulation orders are the
+kinematics' (fixed by the geometry), and the harmonic and sideband amplitudes are
+ratios inside one spectrum. In shaft-angle time the defect, the ball positions and
+the contact gap do not depend on the speed at all; what does not scale with it are
+the rotor-bearing (contact) resonance ``sqrt(k_r / M) / 2 pi`` (set by the load),
+the damping decay ``2 M / c`` and the high-pass that keeps the impacts above that
+resonance (a fixed frequency, a speed-dependent order). The patterns therefore are
+functions of the speed relative to that resonance and are simulated at speed nodes
+``2^(k/8)`` Hz, 9 % apart (:data:`SPEED_NODES_PER_OCTAVE`); a record's speed gets
+the signatures of its nearest node, with the entry-to-exit time, the one
+dimensional term, rescaled to its speed. Defects up to ~0.3 mm keep their pattern
+in orders to a fraction of a dB over a factor eight in speed; for longer ones the
+simulated pattern changes by several dB between speeds only 1 % apart (entry and
+exit events interfere, the rotor bounces), so a node is as good a sample of it as
+a simulation at the record's exact speed (``tests/model/diagnosis/test_signatures.py``
+measures both).
+
+A node is simulated for a fixed number of shaft turns at a fixed number of samples
+per turn (and at least :data:`MIN_SIM_FS_HZ`), so its cost is bounded whatever the
+record: the lowest node, :data:`MIN_SHAFT_SPEED_HZ`, costs about three times one at
+the usual speeds, and speeds below it are refused.
+
 Caching
 -------
-Libraries are kept in an in-memory LRU keyed by :func:`library_key`: the bearing
-geometry, the shaft speed quantised to 1 % log bins and the load quantised to 10 %
-log bins (the pattern changes by far less than the matching tolerance within a
-bin). A persistent store implementing :class:`SignatureStore` (e.g. an SQL table in
-the service) is consulted before simulating and fed after.
+Nodes are kept in an in-memory LRU keyed by :func:`node_key` (geometry, node, load
+quantised to 10 % log bins, size grid), and a persistent store implementing
+:class:`SignatureStore` (e.g. an SQL table in the service) is consulted before
+simulating and fed after; a store that also offers ``building(key)`` (a context
+manager) lets processes that share it simulate each node once. What a record is
+matched against is the node's view at its speed (:func:`library_key`, 1 % speed bins),
+cached in the same way.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import math
 import threading
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -123,8 +150,10 @@ __all__ = [
     "DEFAULT_SIZES_MM",
     "DEFECT_DEPTH_M",
     "HYPOTHESES",
+    "MIN_SHAFT_SPEED_HZ",
     "N_HARMONICS",
     "SIGNATURE_VERSION",
+    "SPEED_NODES_PER_OCTAVE",
     "Signature",
     "SignatureLibrary",
     "SignatureStore",
@@ -132,13 +161,15 @@ __all__ = [
     "clear_signature_cache",
     "default_loads_n",
     "library_key",
+    "node_key",
     "signature_cache_info",
+    "speed_node_hz",
     "static_load_rating_n",
 ]
 
 # Bump when the definition of a signature changes: persisted libraries with another
 # version are ignored and rebuilt.
-SIGNATURE_VERSION = "sig-1"
+SIGNATURE_VERSION = "sig-2"
 
 HYPOTHESES = ("outer", "inner", "ball")
 
@@ -169,6 +200,17 @@ ISO76_F0_N_PER_MM2 = 13.5
 SPEED_BIN_REL = 0.01
 LOAD_BIN_REL = 0.10
 LRU_SIZE = 32
+
+# Speed nodes of a bearing's library: 2^(k/8) Hz, from 2 Hz (120 rpm) to 1024 Hz
+# (61,440 rpm). Eight a factor two: a record is at most 4.4 % from its node.
+SPEED_NODES_PER_OCTAVE = 8
+MIN_SHAFT_SPEED_HZ = 2.0
+MAX_SHAFT_SPEED_HZ = 1024.0
+# A refined speed may fall up to 10 % short of the nominal one (model.signal.speed):
+# such speeds are served by the lowest node, slower ones refused.
+SPEED_FLOOR_MARGIN = 0.8
+# Largest simulator output held at once (cases x 4 rows x samples, float64), bytes.
+SIM_CHUNK_BYTES = 32 * 2**20
 
 # Simulated record: revolutions kept for the pattern, after the start-up transient.
 # Six revolutions separate lines f_r apart by six bins (Hann main lobe: 2 bins);
@@ -470,6 +512,65 @@ def _geometry_digest(geometry: Any) -> str:
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
+def speed_node_hz(shaft_speed_hz: float) -> float:
+    """The speed node whose signatures serve a shaft speed, Hz.
+
+    Parameters
+    ----------
+    shaft_speed_hz : float
+        Shaft speed, Hz, >= ``SPEED_FLOOR_MARGIN * MIN_SHAFT_SPEED_HZ``.
+
+    Returns
+    -------
+    float
+        ``2^(k/8)`` Hz nearest in log speed, clamped to
+        [:data:`MIN_SHAFT_SPEED_HZ`, :data:`MAX_SHAFT_SPEED_HZ`].
+
+    Raises
+    ------
+    ParameterError
+        For a speed that is not a positive number or lies below the lowest node's reach.
+    """
+    speed = _positive("shaft_speed_hz", shaft_speed_hz)
+    if speed < SPEED_FLOOR_MARGIN * MIN_SHAFT_SPEED_HZ:
+        raise ParameterError(
+            f"shaft_speed_hz must be >= {SPEED_FLOOR_MARGIN * MIN_SHAFT_SPEED_HZ:g} Hz "
+            f"(the slowest the signature library serves), got {shaft_speed_hz!r}"
+        )
+    clamped = min(max(speed, MIN_SHAFT_SPEED_HZ), MAX_SHAFT_SPEED_HZ)
+    k = round(SPEED_NODES_PER_OCTAVE * math.log2(clamped))
+    return float(2.0 ** (k / SPEED_NODES_PER_OCTAVE))
+
+
+def _key(
+    geometry: Any, speed_part: str, load_n: float | None, sizes_mm: Sequence[float] | None
+) -> str:
+    load = (
+        "unknown"
+        if load_n is None
+        else f"{_log_bin(_positive('load_n', load_n), LOAD_BIN_REL):.4g}"
+    )
+    grid = hashlib.sha1(repr(_check_sizes(sizes_mm)).encode()).hexdigest()[:8]
+    bearing = f"{geometry.name}/{_geometry_digest(geometry)}"
+    return f"{SIGNATURE_VERSION}/{bearing}/{speed_part}/W{load}/{grid}"
+
+
+def node_key(
+    geometry: Any,
+    *,
+    shaft_speed_hz: float,
+    load_n: float | None = None,
+    sizes_mm: Sequence[float] | None = None,
+) -> str:
+    """Key of the stored speed node that serves a shaft speed (what is simulated).
+
+    Parameters are those of :func:`library_key`. Returns
+    ``"<version>/<bearing name>/<geometry digest>/n<node Hz>/W<load|unknown>/<grid>"``.
+    """
+    _check_geometry(geometry)
+    return _key(geometry, f"n{speed_node_hz(shaft_speed_hz):.6g}", load_n, sizes_mm)
+
+
 def library_key(
     geometry: Any,
     *,
@@ -496,37 +597,29 @@ def library_key(
     """
     _check_geometry(geometry)
     speed = _log_bin(_positive("shaft_speed_hz", shaft_speed_hz), SPEED_BIN_REL)
-    load = (
-        "unknown"
-        if load_n is None
-        else f"{_log_bin(_positive('load_n', load_n), LOAD_BIN_REL):.4g}"
-    )
-    sizes = _check_sizes(sizes_mm)
-    grid = hashlib.sha1(repr(sizes).encode()).hexdigest()[:8]
-    return (
-        f"{SIGNATURE_VERSION}/{geometry.name}/{_geometry_digest(geometry)}/"
-        f"f{speed:.6g}/W{load}/{grid}"
-    )
+    return _key(geometry, f"f{speed:.6g}", load_n, sizes_mm)
 
 
-_CACHE: OrderedDict[str, SignatureLibrary] = OrderedDict()
+_CACHE: OrderedDict[str, SignatureLibrary] = OrderedDict()  # views, by library_key
+_NODES: OrderedDict[str, SignatureLibrary] = OrderedDict()  # nodes, by node_key
 _CACHE_LOCK = threading.Lock()
 _BUILD_LOCKS: dict[str, threading.Lock] = {}
 _STATS = {"hits": 0, "misses": 0, "store_hits": 0, "simulations": 0}
 
 
 def clear_signature_cache() -> None:
-    """Empty the in-memory LRU and reset its counters."""
+    """Empty the in-memory LRUs and reset their counters."""
     with _CACHE_LOCK:
         _CACHE.clear()
+        _NODES.clear()
         for name in _STATS:
             _STATS[name] = 0
 
 
 def signature_cache_info() -> dict[str, int]:
-    """Counters of the in-memory cache: hits, misses, store_hits, simulations, size."""
+    """Counters of the in-memory cache: hits, misses, store_hits, simulations, size, nodes."""
     with _CACHE_LOCK:
-        return {**_STATS, "size": len(_CACHE)}
+        return {**_STATS, "size": len(_CACHE), "nodes": len(_NODES)}
 
 
 def _from_store(store: SignatureStore, key: str) -> SignatureLibrary | None:
@@ -562,7 +655,8 @@ def build_signature_library(
     geometry : BearingGeometry
         The bearing.
     shaft_speed_hz : float
-        Refined shaft speed, Hz, > 0. Simulated at the centre of its 1 % bin.
+        Refined shaft speed, Hz, >= ``SPEED_FLOOR_MARGIN * MIN_SHAFT_SPEED_HZ``.
+        Served by the nearest speed node (:func:`speed_node_hz`).
     load_n : float or None, default None
         Radial load, N, > 0. ``None`` (unknown): simulated at
         :func:`default_loads_n` (1, 3 and 10 % of C_0) and matched over all three.
@@ -570,11 +664,14 @@ def build_signature_library(
         Defect lengths, mm, strictly increasing, in (0, 20]. Default
         :data:`DEFAULT_SIZES_MM` (0.1-3 mm).
     store : SignatureStore, optional
-        Persistent cache consulted on an in-memory miss and fed after a build.
+        Persistent cache of the speed nodes, consulted on an in-memory miss and fed
+        after a build.
 
     Returns
     -------
     SignatureLibrary
+        At the centre of the speed's 1 % bin: the node's signatures, their
+        entry-to-exit times rescaled to that speed.
 
     Raises
     ------
@@ -585,9 +682,9 @@ def build_signature_library(
 
     Notes
     -----
-    One call of ``model.bearing.simulate_batch`` simulates, per load, the healthy
-    bearing and every (hypothesis, size). A cold library takes a few seconds on two
-    cores (``benchmarks/bench_signatures.py``).
+    One call of ``model.bearing.simulate_batch`` per chunk simulates, per load, the
+    healthy bearing and every (hypothesis, size) at the node speed
+    (``benchmarks/bench_signatures.py``).
     """
     _check_geometry(geometry)
     speed = _positive("shaft_speed_hz", shaft_speed_hz)
@@ -596,28 +693,44 @@ def build_signature_library(
     sizes = _check_sizes(sizes_mm)
     if store is not None and not isinstance(store, SignatureStore):
         raise ParameterError(f"store must implement get(key) and put(key, value), got {store!r}")
+    nkey = node_key(geometry, shaft_speed_hz=speed, load_n=load_n, sizes_mm=sizes)
     key = library_key(geometry, shaft_speed_hz=speed, load_n=load_n, sizes_mm=sizes)
-    cached = _memory_get(key)
+    cached = _memory_get(_CACHE, key)
     if cached is not None:
         return cached
-    # One build per key at a time: concurrent requests for the same operating point
-    # (worker threads of the service) wait for the first instead of simulating too.
-    with _key_lock(key):
-        cached = _memory_get(key, count_miss=False)
-        if cached is not None:
-            return cached
-        return _build(geometry, key, speed, load_n, sizes, store)
+    node = _memory_get(_NODES, nkey, count=False)
+    if node is None:
+        # One build per node at a time: concurrent requests for the same node
+        # (worker threads of the service) wait for the first instead of simulating too.
+        with _key_lock(nkey):
+            node = _memory_get(_NODES, nkey, count=False)
+            if node is None:
+                node = _build_node(geometry, nkey, speed_node_hz(speed), load_n, sizes, store)
+    view = _view(node, key, _log_bin(speed, SPEED_BIN_REL))
+    return _remember(_CACHE, key, view)
 
 
-def _memory_get(key: str, *, count_miss: bool = True) -> SignatureLibrary | None:
+def _memory_get(
+    cache: OrderedDict[str, SignatureLibrary], key: str, *, count: bool = True
+) -> SignatureLibrary | None:
     with _CACHE_LOCK:
-        cached = _CACHE.get(key)
+        cached = cache.get(key)
         if cached is not None:
-            _CACHE.move_to_end(key)
-            _STATS["hits"] += 1
-        elif count_miss:
-            _STATS["misses"] += 1
+            cache.move_to_end(key)
+        if count:
+            _STATS["hits" if cached is not None else "misses"] += 1
         return cached
+
+
+def _remember(
+    cache: OrderedDict[str, SignatureLibrary], key: str, library: SignatureLibrary
+) -> SignatureLibrary:
+    with _CACHE_LOCK:
+        library = cache.setdefault(key, library)  # a concurrent view of the same key wins
+        cache.move_to_end(key)
+        while len(cache) > LRU_SIZE:
+            cache.popitem(last=False)
+    return library
 
 
 def _key_lock(key: str) -> threading.Lock:
@@ -636,41 +749,53 @@ def _key_lock(key: str) -> threading.Lock:
         return lock
 
 
-def _build(
+def _build_node(
     geometry: Any,
     key: str,
-    speed: float,
+    node_hz: float,
     load_n: float | None,
     sizes: tuple[float, ...],
     store: SignatureStore | None,
 ) -> SignatureLibrary:
-    library = _from_store(store, key) if store is not None else None
-    if library is not None:
-        with _CACHE_LOCK:
-            _STATS["store_hits"] += 1
-    else:
-        speed_bin = _log_bin(speed, SPEED_BIN_REL)
-        load_bin = None if load_n is None else _log_bin(float(load_n), LOAD_BIN_REL)
-        loads = default_loads_n(geometry) if load_bin is None else (round(load_bin, 3),)
-        signatures = _simulate_signatures(geometry, speed_bin, loads, sizes)
-        with _CACHE_LOCK:
-            _STATS["simulations"] += 1
-        library = SignatureLibrary(
-            key=key,
-            bearing_name=geometry.name,
-            shaft_speed_hz=speed_bin,
-            load_n=load_bin,
-            loads_n=loads,
-            signatures=signatures,
-        )
-        if store is not None:
-            store.put(key, library.to_dict())
-    with _CACHE_LOCK:
-        _CACHE[key] = library
-        _CACHE.move_to_end(key)
-        while len(_CACHE) > LRU_SIZE:
-            _CACHE.popitem(last=False)
-    return library
+    building = getattr(store, "building", None)
+    with building(key) if callable(building) else contextlib.nullcontext():
+        library = _from_store(store, key) if store is not None else None
+        if library is not None:
+            with _CACHE_LOCK:
+                _STATS["store_hits"] += 1
+        else:
+            load_bin = None if load_n is None else _log_bin(float(load_n), LOAD_BIN_REL)
+            loads = default_loads_n(geometry) if load_bin is None else (round(load_bin, 3),)
+            signatures = _simulate_signatures(geometry, node_hz, loads, sizes)
+            with _CACHE_LOCK:
+                _STATS["simulations"] += 1
+            library = SignatureLibrary(
+                key=key,
+                bearing_name=geometry.name,
+                shaft_speed_hz=node_hz,
+                load_n=load_bin,
+                loads_n=loads,
+                signatures=signatures,
+            )
+            if store is not None:
+                store.put(key, library.to_dict())
+    return _remember(_NODES, key, library)
+
+
+def _view(node: SignatureLibrary, key: str, shaft_speed_hz: float) -> SignatureLibrary:
+    """The node's signatures at ``shaft_speed_hz``: only the entry-to-exit time, L / v_rel
+    with v_rel proportional to the speed, is not an order and is rescaled."""
+    scale = node.shaft_speed_hz / shaft_speed_hz
+    return SignatureLibrary(
+        key=key,
+        bearing_name=node.bearing_name,
+        shaft_speed_hz=shaft_speed_hz,
+        load_n=node.load_n,
+        loads_n=node.loads_n,
+        signatures=tuple(
+            replace(s, pulse_duration_s=s.pulse_duration_s * scale) for s in node.signatures
+        ),
+    )
 
 
 def _simulate_signatures(
@@ -692,9 +817,7 @@ def _simulate_signatures(
     for load in loads_n:
         plan.append((load, None, 0.0))
         plan.extend((load, h, size) for h in hypotheses for size in sizes_mm)
-    fs_hz = max(MIN_SIM_FS_HZ, FS_PER_SHAFT_TURN * shaft_speed_hz)
-    settle_s = N_REVOLUTIONS_SETTLE / shaft_speed_hz
-    duration_s = settle_s + N_REVOLUTIONS_KEPT / shaft_speed_hz
+    fs_hz, _, duration_s = _record_length(shaft_speed_hz)
     responses = _simulate_cases(geometry, shaft_speed_hz, plan, duration_s=duration_s, fs_hz=fs_hz)
     healthy = {load: responses[i] for i, (load, hyp, _) in enumerate(plan) if hyp is None}
     out: list[Signature] = []
@@ -733,6 +856,13 @@ def _simulate_signatures(
     return tuple(out)
 
 
+def _record_length(shaft_speed_hz: float) -> tuple[float, float, float]:
+    """Sampling rate, settling time and whole simulated time (s) of a node: fixed turns."""
+    fs_hz = max(MIN_SIM_FS_HZ, FS_PER_SHAFT_TURN * shaft_speed_hz)
+    settle_s = N_REVOLUTIONS_SETTLE / shaft_speed_hz
+    return fs_hz, settle_s, settle_s + N_REVOLUTIONS_KEPT / shaft_speed_hz
+
+
 @dataclass(frozen=True)
 class _Response:
     accel: np.ndarray  # (n,) acceleration along the load, m/s^2
@@ -753,10 +883,12 @@ def _simulate_cases(
     duration_s: float,
     fs_hz: float,
 ) -> list[_Response]:
-    """One ``simulate_batch`` call over the plan; the seam the tests count.
+    """The plan's responses, simulated in chunks; the seam the tests count.
 
     The settling revolutions are integrated by the simulator and dropped
-    (``transient_s``), so the returned responses are the kept part only.
+    (``transient_s``), so the returned responses are the kept part only. Each
+    ``simulate_batch`` call holds at most :data:`SIM_CHUNK_BYTES` of output, and only
+    the acceleration along the load is kept of it.
     """
     from model.bearing import load_deflection_factor, static_load_distribution
     from model.bearing.simulate import Defect, SimulationCase, simulate_batch
@@ -772,14 +904,21 @@ def _simulate_cases(
         for load, hyp, size in plan
     ]
     settle_s = N_REVOLUTIONS_SETTLE / shaft_speed_hz
-    results = simulate_batch(
-        geometry,
-        cases,
-        duration_s=duration_s - settle_s,
-        fs_hz=fs_hz,
-        transient_s=settle_s,
-        finite_ball=True,
-    )
+    n_samples = round((duration_s - settle_s) * fs_hz)
+    n_calls = -(-len(cases) // max(1, SIM_CHUNK_BYTES // (4 * 8 * n_samples)))
+    per_call = -(-len(cases) // n_calls)
+    accels: list[np.ndarray] = []
+    for start in range(0, len(cases), per_call):
+        results = simulate_batch(
+            geometry,
+            cases[start : start + per_call],
+            duration_s=duration_s - settle_s,
+            fs_hz=fs_hz,
+            transient_s=settle_s,
+            finite_ball=True,
+        )
+        accels.extend(np.array(r.acceleration_x, dtype=float) for r in results)
+        del results
     k = load_deflection_factor(geometry)
     statics: dict[float, tuple[float, float]] = {}
     for case in cases:
@@ -790,11 +929,11 @@ def _simulate_cases(
             statics[case.load_n] = (deflection, natural)
     return [
         _Response(
-            accel=np.asarray(r.acceleration_x, dtype=float),
+            accel=accel,
             max_deflection_m=statics[c.load_n][0],
             natural_hz=statics[c.load_n][1],
         )
-        for r, c in zip(results, cases, strict=True)
+        for accel, c in zip(accels, cases, strict=True)
     ]
 
 

@@ -12,6 +12,7 @@ from model.bearing import get_bearing
 from model.diagnosis import signatures as sigmod
 from model.diagnosis.signatures import (
     DEFAULT_SIZES_MM,
+    MIN_SHAFT_SPEED_HZ,
     N_HARMONICS,
     Signature,
     SignatureLibrary,
@@ -19,7 +20,9 @@ from model.diagnosis.signatures import (
     clear_signature_cache,
     default_loads_n,
     library_key,
+    node_key,
     signature_cache_info,
+    speed_node_hz,
     static_load_rating_n,
 )
 from model.errors import ParameterError
@@ -151,10 +154,88 @@ def test_cache_hit_returns_the_same_library_without_simulating(geometry, counted
     assert info["hits"] == 1 and info["misses"] == 1 and info["simulations"] == 1
 
 
-def test_another_speed_bin_is_simulated_anew(geometry, counted) -> None:
+def test_another_speed_node_is_simulated_anew(geometry, counted) -> None:
     build_signature_library(geometry, shaft_speed_hz=30.0, load_n=200.0, sizes_mm=(0.2, 0.8))
     build_signature_library(geometry, shaft_speed_hz=31.0, load_n=200.0, sizes_mm=(0.2, 0.8))
     assert counted["n"] == 2
+
+
+def test_one_node_serves_every_speed_bin_near_it(geometry, counted) -> None:
+    # 2^(39/8) = 29.34 Hz serves 28.2-30.5 Hz: CWRU's 1720-1797 rpm in one simulation.
+    speeds = (28.4, 28.9, 29.34, 29.95, 30.4)
+    views = [
+        build_signature_library(geometry, shaft_speed_hz=f, load_n=200.0, sizes_mm=(0.2, 0.8))
+        for f in speeds
+    ]
+    assert counted["n"] == 1
+    assert len({v.key for v in views}) == 5
+    # each at the centre of its 1 % bin (log bins: within 0.5 %)
+    assert [v.shaft_speed_hz for v in views] == pytest.approx(speeds, rel=0.0051)
+    # the orders and ratios are the node's; the entry-to-exit time follows the speed
+    slow, fast = views[0].signatures[0], views[-1].signatures[0]
+    assert slow.harmonics == fast.harmonics and slow.fault_order == fast.fault_order
+    assert slow.pulse_duration_s * views[0].shaft_speed_hz == pytest.approx(
+        fast.pulse_duration_s * views[-1].shaft_speed_hz, rel=1e-12
+    )
+
+
+def test_speed_nodes_are_eight_an_octave_and_bounded_below(geometry) -> None:
+    assert speed_node_hz(29.95) == pytest.approx(2 ** (39 / 8))
+    assert speed_node_hz(1.7) == MIN_SHAFT_SPEED_HZ == 2.0
+    assert speed_node_hz(5000.0) == 1024.0
+    with pytest.raises(ParameterError, match=r"shaft_speed_hz must be >= 1\.6 Hz"):
+        build_signature_library(geometry, shaft_speed_hz=1.0)
+
+
+def test_simulated_length_is_bounded_in_turns_whatever_the_speed() -> None:
+    # What the probe found: a library at 1 rpm integrated 8 turns of 60 s at 20 kHz.
+    # Now the slowest node is 2 Hz: every node is 8 turns of at most 10,000 samples.
+    from model.diagnosis.signatures import _record_length
+
+    steps = []
+    for k in range(8, 81):
+        f = 2 ** (k / 8)
+        fs_hz, settle_s, duration_s = _record_length(f)
+        assert duration_s * f == pytest.approx(8.0)
+        assert settle_s * f == pytest.approx(2.0)
+        n_sub = max(1, math.ceil((1 / fs_hz) / (math.radians(0.1) / (2 * math.pi * f)) - 1e-9))
+        steps.append(round(duration_s * fs_hz) * n_sub)
+    assert max(steps) <= 80_000
+    assert max(steps) <= 3 * min(steps)
+
+
+def test_library_signatures_match_direct_simulations_at_the_record_speed(geometry) -> None:
+    """A record at 1797 rpm is served by the 29.34 Hz node, 2 % away."""
+    speed, load, sizes = 29.95, 229.8, (0.1, 0.2, 0.8, 2.2)
+    clear_signature_cache()
+    view = build_signature_library(geometry, shaft_speed_hz=speed, load_n=load, sizes_mm=sizes)
+    clear_signature_cache()
+    served = {(s.hypothesis, s.size_mm): s for s in view.signatures}
+
+    def direct(f: float) -> dict:  # type: ignore[type-arg]
+        sigs = sigmod._simulate_signatures(geometry, f, (view.loads_n[0],), sizes)
+        return {(s.hypothesis, s.size_mm): s for s in sigs}
+
+    def worst_db(a: Signature, b: Signature, part: str) -> float:
+        x, y = np.asarray(getattr(a, part)), np.asarray(getattr(b, part))
+        return float(np.max(np.abs(20 * np.log10(x / y))))
+
+    at_speed = direct(view.shaft_speed_hz)
+    # Short defects keep their pattern in shaft orders: within 0.1 dB (the outer
+    # race's leaked sidebands, 40 dB down, within 1 dB).
+    for (hyp, size), sig in served.items():
+        if size <= 0.2:
+            assert worst_db(sig, at_speed[hyp, size], "harmonics") < 0.1
+            assert worst_db(sig, at_speed[hyp, size], "sidebands") < (
+                1.0 if hyp == "outer" else 0.1
+            )
+    # Long ones change by dB between speeds 1 % apart: the node is no further from the
+    # direct simulation than a simulation 1 % away is.
+    near = direct(view.shaft_speed_hz * 1.01)
+    long_ = [k for k in served if k[1] >= 0.8]
+    node_db = np.mean([worst_db(served[k], at_speed[k], "harmonics") for k in long_])
+    near_db = np.mean([worst_db(near[k], at_speed[k], "harmonics") for k in long_])
+    assert node_db <= near_db + 1.0
 
 
 @pytest.mark.parametrize("as_bytes", [False, True])
@@ -163,7 +244,9 @@ def test_persistent_store_survives_a_cold_memory_cache(geometry, counted, as_byt
     built = build_signature_library(
         geometry, shaft_speed_hz=30.0, load_n=200.0, sizes_mm=(0.2, 0.8), store=store
     )
-    assert list(store.rows) == [built.key]
+    assert list(store.rows) == [
+        node_key(geometry, shaft_speed_hz=30.0, load_n=200.0, sizes_mm=(0.2, 0.8))
+    ]
     clear_signature_cache()  # a restarted service
     loaded = build_signature_library(
         geometry, shaft_speed_hz=30.0, load_n=200.0, sizes_mm=(0.2, 0.8), store=store
@@ -175,7 +258,7 @@ def test_persistent_store_survives_a_cold_memory_cache(geometry, counted, as_byt
 
 def test_stale_store_entry_is_rebuilt(geometry, counted) -> None:
     store = _DictStore()
-    key = library_key(geometry, shaft_speed_hz=30.0, load_n=200.0, sizes_mm=(0.2, 0.8))
+    key = node_key(geometry, shaft_speed_hz=30.0, load_n=200.0, sizes_mm=(0.2, 0.8))
     store.rows[key] = json.dumps({"version": "sig-0", "key": key})
     build_signature_library(
         geometry, shaft_speed_hz=30.0, load_n=200.0, sizes_mm=(0.2, 0.8), store=store
