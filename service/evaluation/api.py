@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import tempfile
 import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -33,8 +36,10 @@ def evaluate_dataset(
     path
         Dataset directory (``manifest.csv``, optional ``bearings.csv``, the records).
     workers
-        Score in this many local processes (None or 1: in this process); with
-        ``dask="local"``, the number of workers of the LocalCluster.
+        Score in this many local processes (None: one per CPU core, the work is
+        CPU-bound; 1: in this process); with ``dask="local"``, the number of workers
+        of the LocalCluster. The processes share each bearing's signature library
+        through a temporary directory: each speed node is simulated once per run.
     dask
         Address of a Dask scheduler (``tcp://host:8786``), or ``"local"`` for a
         LocalCluster on this machine.
@@ -62,33 +67,26 @@ def evaluate_dataset(
         raise ValueError("server mode needs an api_key (bearing-cm keys create --role write)")
     start = time.perf_counter()
     dataset = read_dataset(path, limit=limit)
-    tasks = [
-        RecordTask(index=i, spec=spec, model_matching=model_matching)
-        for i, spec in enumerate(dataset.records)
-    ]
+    if workers is None and dask is None and server is None:
+        workers = os.cpu_count() or 1
+    # One directory of signature libraries for the run's processes (local ones only).
+    local = server is None and dask in (None, "local")
+    with tempfile.TemporaryDirectory(prefix="bcm-signatures-") if local else _no_dir() as shared:
+        tasks = [
+            RecordTask(index=i, spec=spec, model_matching=model_matching, signature_dir=shared)
+            for i, spec in enumerate(dataset.records)
+        ]
+        results = _collect(
+            _results(tasks, dataset, workers, dask, server, api_key, concurrency),
+            len(tasks),
+            progress,
+        )
     run: dict[str, Any] = {
         "dataset": str(Path(path)),
         "model_matching": model_matching,
         "executor": _executor_name(workers, dask, server),
         "bearings_csv": sorted(dataset.geometries),
     }
-    if server is not None:
-        from service.evaluation.client import run_on_server
-
-        results_iter: Iterator[RecordResult] = run_on_server(
-            tasks,
-            base_url=server,
-            api_key=api_key or "",
-            geometries=dataset.geometries,
-            concurrency=concurrency,
-        )
-    elif dask is not None:
-        results_iter = run_on_dask(tasks, address=dask, local_workers=workers)
-    elif workers not in (None, 1):
-        results_iter = run_in_pool(tasks, workers=int(workers))  # type: ignore[arg-type]
-    else:
-        results_iter = run_in_process(tasks)
-    results = _collect(results_iter, len(tasks), progress)
     algorithm = {r.diagnosis.get("algorithm_version") for r in results if r.ok}
     run["algorithm_version"] = sorted(v for v in algorithm if v)
     return build_evaluation(
@@ -97,6 +95,37 @@ def evaluate_dataset(
         errors=[p.to_dict() for p in dataset.problems],
         run=run,
     )
+
+
+@contextlib.contextmanager
+def _no_dir() -> Iterator[None]:
+    yield None
+
+
+def _results(
+    tasks: Sequence[RecordTask],
+    dataset: Any,
+    workers: int | None,
+    dask: str | None,
+    server: str | None,
+    api_key: str | None,
+    concurrency: int,
+) -> Iterator[RecordResult]:
+    if server is not None:
+        from service.evaluation.client import run_on_server
+
+        return run_on_server(
+            tasks,
+            base_url=server,
+            api_key=api_key or "",
+            geometries=dataset.geometries,
+            concurrency=concurrency,
+        )
+    if dask is not None:
+        return run_on_dask(tasks, address=dask, local_workers=workers)
+    if workers not in (None, 1):
+        return run_in_pool(tasks, workers=int(workers))  # type: ignore[arg-type]
+    return run_in_process(tasks)
 
 
 def _collect(

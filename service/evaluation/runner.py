@@ -51,6 +51,8 @@ class RecordTask:
     spec: RecordSpec
     model_matching: bool = True
     content: bytes | None = None
+    # a directory that the workers of one run share their signature libraries through
+    signature_dir: str | None = None
 
     def read_bytes(self) -> bytes:
         return self.content if self.content is not None else Path(self.spec.path).read_bytes()
@@ -137,6 +139,7 @@ def run_task(task: RecordTask) -> RecordResult:
             rpm=rpm,
             load_n=spec.load_n,
             model_matching=task.model_matching,
+            signature_dir=task.signature_dir,
         )
     except Exception as exc:  # one record's failure must not end the run
         return error_result(task, f"{type(exc).__name__}: {exc}")
@@ -232,12 +235,18 @@ def _diagnose(
     rpm: float,
     load_n: float | None,
     model_matching: bool,
+    signature_dir: str | None = None,
 ) -> dict[str, Any]:
     try:
         from model.diagnosis import diagnose
     except ImportError:  # before model.diagnosis lists it
         from model.diagnosis.classify import diagnose
 
+    store = None
+    if signature_dir is not None:
+        from service.evaluation.signature_store import DirectorySignatureStore
+
+        store = DirectorySignatureStore(signature_dir)
     return diagnose(
         samples,
         fs_hz=fs_hz,
@@ -245,6 +254,7 @@ def _diagnose(
         rpm=rpm,
         load_n=load_n,
         model_matching=model_matching,
+        signature_store=store,
     ).to_dict()
 
 

@@ -19,4 +19,4 @@ def in_process(synthetic_dir: Path):  # type: ignore[no-untyped-def]
     """The reference run: in this process, signature matching off (fast)."""
     from service.evaluation import evaluate_dataset
 
-    return evaluate_dataset(synthetic_dir, model_matching=False)
+    return evaluate_dataset(synthetic_dir, workers=1, model_matching=False)
