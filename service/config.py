@@ -9,6 +9,12 @@ from pathlib import Path
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+# The slowest shaft the diagnosis serves: the lowest speed node of the signature
+# library (model.diagnosis.signatures.MIN_SHAFT_SPEED_HZ, 2 Hz; a test holds the two
+# equal). Below it a node, simulated for fixed shaft turns at a fixed sampling rate,
+# costs in proportion to 1 / speed.
+MIN_DIAGNOSIS_RPM = 120.0
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
 # A diagnosis is CPU-bound, so workers beyond the cores add no throughput; each one can
 # hold a long record's working set, so a large host does not get one per core unasked.
@@ -48,7 +54,12 @@ class Settings(BaseSettings):
     min_record_s: float = Field(
         default=1.0, ge=0, description="Shortest record accepted for a diagnosis, s (else 422)."
     )
-    min_rpm: float = Field(default=1.0, gt=0, description="Lowest shaft speed accepted, rpm.")
+    min_rpm: float = Field(
+        default=MIN_DIAGNOSIS_RPM,
+        ge=MIN_DIAGNOSIS_RPM,
+        description="Lowest shaft speed accepted, rpm (else 422); not below the slowest "
+        f"speed the signature library serves, {MIN_DIAGNOSIS_RPM:g} rpm.",
+    )
     max_rpm: float = Field(default=60_000.0, gt=0, description="Highest shaft speed accepted, rpm.")
     max_fs_hz: float = Field(
         default=10_000_000.0, gt=0, description="Highest sampling rate accepted, Hz."

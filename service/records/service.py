@@ -199,7 +199,8 @@ def check_record(
         raise Unprocessable(f"fs_hz must be <= {settings.max_fs_hz:g} Hz, got {fs_hz:g}")
     if not settings.min_rpm <= rpm <= settings.max_rpm:
         raise Unprocessable(
-            f"rpm must be in [{settings.min_rpm:g}, {settings.max_rpm:g}], got {rpm:g}"
+            f"rpm must be in [{settings.min_rpm:g}, {settings.max_rpm:g}] "
+            f"(BCM_MIN_RPM, BCM_MAX_RPM), got {rpm:g}"
         )
     duration_s = n_samples / fs_hz
     if duration_s < settings.min_record_s:

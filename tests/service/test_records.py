@@ -257,9 +257,34 @@ def test_rejects_missing_fs_hz_for_raw_body(client, auth) -> None:
     _problem(response, 422, "fs_hz is required")
 
 
-@pytest.mark.parametrize("rpm", [0.5, 250_000])
+@pytest.mark.parametrize("rpm", [0.5, 1, 20, 60, 119.9, 250_000])
 def test_rejects_rpm_out_of_range(client, auth, rpm: float) -> None:
-    _problem(_post_raw(client, auth, _signal(), rpm=rpm), 422, "rpm must be in [1, 60000]")
+    _problem(
+        _post_raw(client, auth, _signal(), rpm=rpm),
+        422,
+        "rpm must be in [120, 60000] (BCM_MIN_RPM, BCM_MAX_RPM)",
+    )
+
+
+def test_slow_shaft_of_the_probe_is_refused_before_any_simulation(app, client, auth) -> None:
+    # 24,000 float32 samples at 12 kHz, rpm 1: the probe's unbounded simulation.
+    app.state.settings = app.state.settings.model_copy(update={"diagnose_on_ingest": True})
+    response = _post_raw(client, auth, _signal(2.0), rpm=1)
+    _problem(response, 422, "BCM_MIN_RPM")
+    listing = client.get("/v1/records", headers=auth).json()
+    assert listing["items"] == []
+
+
+def test_min_rpm_cannot_go_below_what_the_signature_library_serves() -> None:
+    from pydantic import ValidationError
+
+    from model.diagnosis.signatures import MIN_SHAFT_SPEED_HZ
+    from service.config import MIN_DIAGNOSIS_RPM, Settings
+
+    assert MIN_DIAGNOSIS_RPM == 60.0 * MIN_SHAFT_SPEED_HZ
+    assert Settings().min_rpm == MIN_DIAGNOSIS_RPM
+    with pytest.raises(ValidationError, match="min_rpm"):
+        Settings(min_rpm=60.0)
 
 
 def test_rejects_zero_rpm(client, auth) -> None:
