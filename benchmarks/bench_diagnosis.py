@@ -1,13 +1,13 @@
 """Time and peak memory of a full ``diagnose`` call (signature library cached).
 
-Run ``python benchmarks/bench_diagnosis.py``. It prints the figures and one
-PASS/FAIL line per target and always exits 0. The record is 10 s of a
+Run ``python benchmarks/bench_diagnosis.py``. It prints the figures, for reference
+only: the targets are ratios against a peer in the same run, judged by
+``benchmarks/bench_speed.py``. Always exits 0. The record is 10 s of a
 synthetic inner-race fault (impulses at BPFI ringing 3 kHz, shaft lines, white
 noise) on the 6205, at 12 kHz and at 48 kHz:
 
 * warm: signature library already in memory (the service's steady state);
-  targets <= 0.1 s (12 kHz) and <= 0.4 s (48 kHz) on a 2-core machine; median
-  of several runs; peak Python memory by ``tracemalloc``;
+  median of several runs; peak Python memory by ``tracemalloc``;
 * cold: the signature library is cleared first, so the call simulates it;
 * evidence only (``model_matching=False``) for comparison.
 
@@ -34,7 +34,7 @@ sys.path.insert(0, str(REPO))
 from model.bearing import fault_frequencies, get_bearing  # noqa: E402
 from model.diagnosis import diagnose  # noqa: E402
 
-TARGETS_S = {12_000.0: 0.1, 48_000.0: 0.4}
+SAMPLING_RATES_HZ = (12_000.0, 48_000.0)
 N_RUNS = 5
 BEARING = "6205-2RS JEM SKF"
 RPM = 1772.0
@@ -94,7 +94,7 @@ def main() -> int:
     except ImportError:
         clear_signature_cache = None  # type: ignore[assignment]
         matching_ok = False
-    for fs_hz, target in TARGETS_S.items():
+    for fs_hz in SAMPLING_RATES_HZ:
         x = _record(fs_hz)
         if clear_signature_cache is not None:
             clear_signature_cache()
@@ -115,8 +115,6 @@ def main() -> int:
             f"evidence only {t_ev:.3f} s / {c_ev:.3f} s CPU, "
             f"peak memory {peak:.1f} MiB, verdict {verdict}"
         )
-        status = "PASS" if t_warm <= target else "FAIL"
-        print(f"{status}: diagnose {fs_hz / 1000:.0f} kHz warm {t_warm:.3f} s <= {target} s")
     print(f"load_avg_1min={_load():.1f} at the end")
     return 0
 

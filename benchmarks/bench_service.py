@@ -9,7 +9,7 @@ warms the server (the first diagnosis builds the signature library), then measur
 * ``GET /v1/records/{id}/diagnosis`` latency p50/p99 with 100 concurrent requests (from 4
   client processes: one asyncio client is too slow to load the server);
 * peak memory of the server and its diagnosis workers while a 60 s, 48 kHz float32
-  record (11.5 MB) is uploaded and diagnosed; target <= 300 MB (the idle figure is
+  record (11.5 MB) is uploaded and diagnosed; target <= 250 MiB (the idle figure is
   printed beside it).
 
 Memory is given two ways, summed over the server process and all its children: RSS and
@@ -48,7 +48,7 @@ from bcm_live import BEARING, LiveServer, running_server  # noqa: E402
 
 MIB = 1024 * 1024
 THROUGHPUT_TARGET = 20.0  # records/s
-MEMORY_TARGET_MB = 300.0
+MEMORY_TARGET_MB = 250.0
 
 
 def _record(rng: np.random.Generator, *, fs_hz: float, duration_s: float) -> bytes:

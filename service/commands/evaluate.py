@@ -101,8 +101,9 @@ def register(subparsers: Any) -> None:
         "evaluate",
         help="score a labelled dataset directory (manifest.csv + records)",
         description=(
-            "Diagnose every record of DIR/manifest.csv and compare with its label: in this "
-            "process (default), a local process pool, a Dask cluster or a running server."
+            "Diagnose every record of DIR/manifest.csv and compare with its label: in a "
+            "local process pool of one process per core (default; --workers 1: in this "
+            "process), a Dask cluster or a running server."
         ),
     )
     parser.add_argument("directory", metavar="DIR", help="dataset directory with manifest.csv")
@@ -115,7 +116,8 @@ def register(subparsers: Any) -> None:
         "--workers",
         type=_positive_int,
         metavar="N",
-        help="local processes (with --dask local: the LocalCluster's workers)",
+        help="local processes, default one per core (with --dask local: the LocalCluster's "
+        "workers)",
     )
     parser.add_argument("--api-key", metavar="KEY", help="API key (write role) for --server")
     parser.add_argument(
