@@ -7,7 +7,8 @@ seconds are printed for reference only (a loaded or slower machine changes them,
 ratios much less). Always exits 0.
 
 * whole evaluation: ``evaluate_dataset(DIR)`` with model matching (its default: one
-  process per core, a fresh signature library shared by them) against openConMo 0.0.6's
+  process per core, a fresh signature library shared by them; then again with the
+  libraries the first run stored, as ``--signatures DIR`` keeps them) against openConMo 0.0.6's
   simplest pipeline, one record after the other: ``benchmark_methods.envelope`` of the
   raw signal (the squared envelope spectrum) and a harmonic comb rule (the family whose
   first five harmonics stand highest over the spectrum's median wins, healthy below
@@ -74,19 +75,26 @@ def _openconmo_comb(spec: object, x: np.ndarray, fs_hz: float, rpm: float) -> st
     return best if scores[best] >= COMB_THRESHOLD else "healthy"
 
 
-def _whole_evaluation(directory: Path, records: list) -> tuple[float, float, float, float]:
+def _whole_evaluation(directory: Path, records: list) -> tuple[float, float, float, float, float]:
+    import tempfile
+
     from service.evaluation import evaluate_dataset
 
-    t0 = time.perf_counter()
-    ours = evaluate_dataset(directory, model_matching=True)
-    t_ours = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as kept:
+        t0 = time.perf_counter()
+        ours = evaluate_dataset(directory, model_matching=True, signature_dir=kept)
+        t_ours = time.perf_counter() - t0
+        # a second run finds the libraries the first one stored (--signatures DIR)
+        t0 = time.perf_counter()
+        evaluate_dataset(directory, model_matching=True, signature_dir=kept)
+        t_stored = time.perf_counter() - t0
     t0 = time.perf_counter()
     # the peer reads and decodes each record too
     peer = [_openconmo_comb(*r) for r in _records(directory)]
     t_peer = time.perf_counter() - t0
     race = [i for i, r in enumerate(records) if r[0].label in ("healthy", "outer", "inner")]
     peer_acc = sum(peer[i] == records[i][0].label for i in race) / max(len(race), 1)
-    return t_ours, t_peer, float(ours.accuracy_race_healthy or 0.0), peer_acc
+    return t_ours, t_stored, t_peer, float(ours.accuracy_race_healthy or 0.0), peer_acc
 
 
 def _median_s(fn: object, n: int) -> float:
@@ -177,15 +185,16 @@ def main() -> int:
         return 0
     print(f"cpus={os.cpu_count()} load_avg_1min={os.getloadavg()[0]:.1f}")
     records = _records(directory)
-    t_ours, t_peer, acc_ours, acc_peer = _whole_evaluation(directory, records)
-    _line(
-        f"whole evaluation of {len(records)} records (model matching)",
-        t_ours / t_peer,
-        0.5,
-        t_ours,
-        t_peer,
-        "openConMo envelope + comb",
-    )
+    t_ours, t_stored, t_peer, acc_ours, acc_peer = _whole_evaluation(directory, records)
+    for name, t in (("libraries simulated", t_ours), ("libraries stored", t_stored)):
+        _line(
+            f"whole evaluation of {len(records)} records (model matching, {name})",
+            t / t_peer,
+            0.5,
+            t,
+            t_peer,
+            "openConMo envelope + comb",
+        )
     print(f"  healthy/outer/inner accuracy: bearing-cm {acc_ours:.3f}, peer {acc_peer:.3f}")
     for fs_hz, ours, peer in _warm(records):
         _line(

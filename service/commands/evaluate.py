@@ -34,6 +34,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             limit=args.limit,
             concurrency=args.concurrency,
             progress=True,
+            signature_dir=args.signatures,
         )
     except (DatasetError, ValueError) as exc:
         print(f"bearing-cm evaluate: {exc}", file=sys.stderr)
@@ -120,6 +121,12 @@ def register(subparsers: Any) -> None:
         "workers)",
     )
     parser.add_argument("--api-key", metavar="KEY", help="API key (write role) for --server")
+    parser.add_argument(
+        "--signatures",
+        metavar="DIR",
+        help="keep the simulated signature libraries in DIR for later runs "
+        "(default: simulated afresh each run)",
+    )
     parser.add_argument(
         "--concurrency",
         type=_positive_int,

@@ -28,6 +28,7 @@ def evaluate_dataset(
     limit: int | None = None,
     concurrency: int = 4,
     progress: bool | TextIO = False,
+    signature_dir: str | Path | None = None,
 ) -> Evaluation:
     """Score every record of a dataset directory against its manifest labels.
 
@@ -54,6 +55,9 @@ def evaluate_dataset(
         Requests in flight at once in server mode.
     progress
         True: a progress bar on stderr when it is a terminal; or the stream to draw on.
+    signature_dir
+        Directory that keeps the signature libraries from one run to the next (created
+        if missing); default a temporary one for this run.
 
     Returns
     -------
@@ -71,7 +75,7 @@ def evaluate_dataset(
         workers = os.cpu_count() or 1
     # One directory of signature libraries for the run's processes (local ones only).
     local = server is None and dask in (None, "local")
-    with tempfile.TemporaryDirectory(prefix="bcm-signatures-") if local else _no_dir() as shared:
+    with _signature_dir(signature_dir if local else None, temporary=local) as shared:
         tasks = [
             RecordTask(index=i, spec=spec, model_matching=model_matching, signature_dir=shared)
             for i, spec in enumerate(dataset.records)
@@ -98,8 +102,15 @@ def evaluate_dataset(
 
 
 @contextlib.contextmanager
-def _no_dir() -> Iterator[None]:
-    yield None
+def _signature_dir(path: str | Path | None, *, temporary: bool) -> Iterator[str | None]:
+    if path is not None:
+        Path(path).mkdir(parents=True, exist_ok=True)
+        yield str(path)
+    elif temporary:
+        with tempfile.TemporaryDirectory(prefix="bcm-signatures-") as tmp:
+            yield tmp
+    else:
+        yield None
 
 
 def _results(

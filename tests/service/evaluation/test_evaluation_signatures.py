@@ -77,3 +77,25 @@ def test_workers_of_a_run_simulate_a_bearing_node_once(synthetic_dir: Path, tmp_
     assert sum(info["simulations"] for _, info in outcomes) == 1
     assert sum(info["store_hits"] for _, info in outcomes) == 1
     assert len(list(tmp_path.glob("*.json"))) == 1
+
+
+@pytest.mark.slow
+def test_signature_dir_keeps_the_library_for_the_next_run(
+    synthetic_dir: Path, tmp_path: Path
+) -> None:
+    from model.diagnosis.signatures import clear_signature_cache, signature_cache_info
+
+    def run() -> Evaluation:
+        clear_signature_cache()
+        return evaluate_dataset(
+            synthetic_dir, workers=1, model_matching=True, limit=2, signature_dir=tmp_path
+        )
+
+    first = run()
+    (node,) = tmp_path.glob("*.json")
+    written = node.stat().st_mtime_ns
+    second = run()
+    assert signature_cache_info()["simulations"] == 0
+    assert signature_cache_info()["store_hits"] == 1
+    assert node.stat().st_mtime_ns == written
+    assert [r.to_dict() for r in second.records] == [r.to_dict() for r in first.records]
