@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import tempfile
 import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -26,6 +29,7 @@ def evaluate_dataset(
     concurrency: int = 4,
     progress: bool | TextIO = False,
     group_by: Sequence[str] = (),
+    signature_dir: str | Path | None = None,
 ) -> Evaluation:
     """Score every record of a dataset directory against its manifest labels.
 
@@ -34,8 +38,10 @@ def evaluate_dataset(
     path
         Dataset directory (``manifest.csv``, optional ``bearings.csv``, the records).
     workers
-        Score in this many local processes (None or 1: in this process); with
-        ``dask="local"``, the number of workers of the LocalCluster.
+        Score in this many local processes (None: one per CPU core, the work is
+        CPU-bound; 1: in this process); with ``dask="local"``, the number of workers
+        of the LocalCluster. The processes share each bearing's signature library
+        through a temporary directory: each speed node is simulated once per run.
     dask
         Address of a Dask scheduler (``tcp://host:8786``), or ``"local"`` for a
         LocalCluster on this machine.
@@ -54,6 +60,9 @@ def evaluate_dataset(
         Manifest columns: every figure is also given per value of each
         (``Evaluation.groups``). Checked against the manifest's header before any
         record is scored.
+    signature_dir
+        Directory that keeps the signature libraries from one run to the next (created
+        if missing); default a temporary one for this run.
 
     Returns
     -------
@@ -74,10 +83,20 @@ def evaluate_dataset(
     start = time.perf_counter()
     dataset = read_dataset(path, limit=limit)
     dataset.check_columns(group_by)
-    tasks = [
-        RecordTask(index=i, spec=spec, model_matching=model_matching)
-        for i, spec in enumerate(dataset.records)
-    ]
+    if workers is None and dask is None and server is None:
+        workers = os.cpu_count() or 1
+    # One directory of signature libraries for the run's processes (local ones only).
+    local = server is None and dask in (None, "local")
+    with _signature_dir(signature_dir if local else None, temporary=local) as shared:
+        tasks = [
+            RecordTask(index=i, spec=spec, model_matching=model_matching, signature_dir=shared)
+            for i, spec in enumerate(dataset.records)
+        ]
+        results = _collect(
+            _results(tasks, dataset, workers, dask, server, api_key, concurrency),
+            len(tasks),
+            progress,
+        )
     run: dict[str, Any] = {
         "dataset": str(Path(path)),
         "model_matching": model_matching,
@@ -85,23 +104,6 @@ def evaluate_dataset(
         "bearings_csv": sorted(dataset.geometries),
         "group_by": list(dict.fromkeys(group_by)),
     }
-    if server is not None:
-        from service.evaluation.client import run_on_server
-
-        results_iter: Iterator[RecordResult] = run_on_server(
-            tasks,
-            base_url=server,
-            api_key=api_key or "",
-            geometries=dataset.geometries,
-            concurrency=concurrency,
-        )
-    elif dask is not None:
-        results_iter = run_on_dask(tasks, address=dask, local_workers=workers)
-    elif workers not in (None, 1):
-        results_iter = run_in_pool(tasks, workers=int(workers))  # type: ignore[arg-type]
-    else:
-        results_iter = run_in_process(tasks)
-    results = _collect(results_iter, len(tasks), progress)
     algorithm = {r.diagnosis.get("algorithm_version") for r in results if r.ok}
     run["algorithm_version"] = sorted(v for v in algorithm if v)
     return build_evaluation(
@@ -111,6 +113,44 @@ def evaluate_dataset(
         run=run,
         group_by=group_by,
     )
+
+
+@contextlib.contextmanager
+def _signature_dir(path: str | Path | None, *, temporary: bool) -> Iterator[str | None]:
+    if path is not None:
+        Path(path).mkdir(parents=True, exist_ok=True)
+        yield str(path)
+    elif temporary:
+        with tempfile.TemporaryDirectory(prefix="bcm-signatures-") as tmp:
+            yield tmp
+    else:
+        yield None
+
+
+def _results(
+    tasks: Sequence[RecordTask],
+    dataset: Any,
+    workers: int | None,
+    dask: str | None,
+    server: str | None,
+    api_key: str | None,
+    concurrency: int,
+) -> Iterator[RecordResult]:
+    if server is not None:
+        from service.evaluation.client import run_on_server
+
+        return run_on_server(
+            tasks,
+            base_url=server,
+            api_key=api_key or "",
+            geometries=dataset.geometries,
+            concurrency=concurrency,
+        )
+    if dask is not None:
+        return run_on_dask(tasks, address=dask, local_workers=workers)
+    if workers not in (None, 1):
+        return run_in_pool(tasks, workers=int(workers))  # type: ignore[arg-type]
+    return run_in_process(tasks)
 
 
 def _collect(
