@@ -13,11 +13,6 @@ PASS/FAIL line per target and always exits 0:
 
 The numba compile of a fresh environment happens once per installation and is
 reported separately by ``benchmarks/bench_simulator.py``.
-
-``--sizing`` adds the sizing figures on simulated data: outer and inner defects of
-0.14-2.2 mm simulated at two loads, seen through a housing resonance the signatures
-do not know (3.5 kHz, 3 % damping) at 0 dB SNR, evidence with 3 and with 6
-harmonics, load unknown to the matcher; Spearman, 80 % coverage and MAE per race.
 """
 
 from __future__ import annotations
@@ -27,9 +22,6 @@ import os
 import sys
 import time
 from pathlib import Path
-
-import numpy as np
-import scipy.stats as sstats
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
@@ -69,50 +61,6 @@ def _timed_cpu(fn, repeat: int = 1) -> tuple[float, float]:  # type: ignore[no-u
         best = min(best, time.perf_counter() - t0)
         best_cpu = min(best_cpu, time.process_time() - c0)
     return best, best_cpu
-
-
-def sizing_figures() -> None:
-    """Size estimates of simulated defects (see the module docstring)."""
-    sys.path.insert(0, str(REPO / "tests" / "model" / "diagnosis"))
-    from sig_records import evidence_of, simulated_records
-
-    from model.diagnosis.match import score_signatures
-    from model.diagnosis.sizing import estimate_size
-
-    geometry = get_bearing("6205-2RS JEM SKF")
-    shaft_hz = 29.95
-    sizes = (0.14, 0.2, 0.28, 0.4, 0.56, 0.8, 1.1, 1.6, 2.2)
-    library = build_signature_library(geometry, shaft_speed_hz=shaft_hz)
-    rng = np.random.default_rng(3)
-    for load in (100.0, 500.0):
-        defects = [(race, size) for race in ("outer", "inner") for size in sizes]
-        records = simulated_records(geometry, defects, shaft_speed_hz=shaft_hz, load_n=load)
-        for n_harmonics in (3, 6):
-            for race in ("outer", "inner"):
-                est, truth, covered = [], [], []
-                for (r, size), x in zip(defects, records, strict=True):
-                    if r != race:
-                        continue
-                    evidence = evidence_of(
-                        x,
-                        geometry,
-                        shaft_speed_hz=shaft_hz,
-                        fs_hz=48_000.0,
-                        snr_db=0.0,
-                        rng=rng,
-                        n_harmonics=n_harmonics,
-                    )
-                    e = estimate_size(score_signatures(evidence, library), hypothesis=race)
-                    est.append(e.size_mm)
-                    truth.append(size)
-                    covered.append(e.interval_mm[0] <= size <= e.interval_mm[1])
-                rho = float(sstats.spearmanr(est, truth)[0])
-                mae = float(np.mean(np.abs(np.array(est) - np.array(truth))))
-                print(
-                    f"sizing {race:5s} load {load:4.0f} N, {n_harmonics} harmonics: "
-                    f"spearman {rho:+.2f}, coverage_80 {np.mean(covered):.2f}, MAE {mae:.2f} mm, "
-                    f"estimates {min(est):.2f}-{max(est):.2f} mm"
-                )
 
 
 def main() -> int:
@@ -164,8 +112,6 @@ def main() -> int:
     print(f"{verdict}: cold library <= {COLD_TARGET_S:.0f} s ({judged:.2f} s, {basis})")
     verdict = "PASS" if t_warm <= WARM_TARGET_S else "FAIL"
     print(f"{verdict}: warm hit <= 1 ms ({t_warm * 1e6:.1f} us)")
-    if "--sizing" in sys.argv[1:]:
-        sizing_figures()
     return 0
 
 

@@ -179,7 +179,8 @@ def diagnose(
     # each other into envelope lines the noise law does not know (checked: the
     # raw view raised false alarms on healthy records).
     whitened = map(whitened_spectrum, prepended(raw, raws))
-    del raw  # freed once the scan has moved past the first block
+    first = raw  # sizing reads the entry/exit echo from the first, unwhitened block
+    del raw
     scans = {
         "whitened": scan_spectrum(
             whitened,
@@ -207,7 +208,30 @@ def diagnose(
         verdict, conf = "no_call", 0.5
     if verdict in evidence:
         notes.append(f"{verdict} evidence from the {view_of[verdict]} record")
-    return _assemble(verdict, conf, speed, ff, scan, evidence, sig, matches, model_matching, notes)
+    size = _size(first, verdict, evidence, geometry, speed)
+    return _assemble(
+        verdict, conf, speed, ff, scan, evidence, sig, matches, model_matching, notes, size
+    )
+
+
+def _size(
+    first: Any, verdict: str, found: dict[str, FamilyEvidence], geometry: Any, speed: Any
+) -> Any:
+    """Entry/exit size of the verdict's defect on its band (``sizing.estimate_size``)."""
+    if verdict not in ("outer", "inner", "ball") or verdict not in found:
+        return None
+    from model.diagnosis.sizing import estimate_size
+
+    ev = found[verdict]
+    return estimate_size(
+        first,
+        hypothesis=verdict,
+        band_hz=ev.band_hz,
+        fault_hz=ev.found_fault_hz,
+        geometry=geometry,
+        shaft_speed_hz=speed.shaft_speed_hz,
+        speed_uncertainty_hz=speed.uncertainty_hz,
+    )
 
 
 def _best_per_family(
@@ -332,6 +356,7 @@ def _assemble(
     matches: Any,
     model_matching: bool,
     notes: list[str],
+    size: Any = None,
 ) -> Diagnosis:
     threshold = -math.log10(FALSE_ALARM_PROBABILITY)
     evidence = tuple(
@@ -345,20 +370,12 @@ def _assemble(
         band = found[verdict].band_hz
     else:
         band = scan.kurtogram.best_band_hz
-    size_mm = None
-    size_iv = None
-    size_basis = ""
     match_scores: dict[str, float] = {}
     if matches is not None:
         match_scores = dict(matches.scores)
         match_scores["healthy"] = float(np.prod([1.0 - v for v in matches.scores.values()]))
-        if verdict in matches.matches:
-            from model.diagnosis.sizing import estimate_size
-
-            est = estimate_size(matches, hypothesis=verdict)
-            size_mm, size_iv, size_basis = est.size_mm, est.interval_mm, est.note
     elif model_matching is False:
-        notes.append("model matching off: no signature scores, no size")
+        notes.append("model matching off: no signature scores")
     return Diagnosis(
         verdict=verdict,
         confidence=float(np.clip(conf, 0.0, 1.0)),
@@ -372,13 +389,15 @@ def _assemble(
         },
         evidence=evidence,
         signature_match=match_scores,
-        size_mm=size_mm,
-        size_interval_mm=size_iv,
+        size_mm=None if size is None else size.size_mm,
+        size_interval_mm=None if size is None else size.interval_mm,
+        size_resolution_mm=None if size is None else size.resolution_mm,
+        size_below_resolution=False if size is None else size.below_resolution,
         algorithm_version=ALGORITHM_VERSION,
         shaft_speed_uncertainty_hz=speed.uncertainty_hz,
         speed_refined=speed.refined,
         significance={k: float(v) for k, v in sig.items()},
-        size_basis=size_basis,
+        size_basis="" if size is None else size.basis,
         model_matching=model_matching,
         notes=tuple(notes),
     )

@@ -9,7 +9,7 @@ from typing import Any
 from model.errors import ParameterError
 
 # Bump on any change that can alter a verdict, a confidence or a size.
-ALGORITHM_VERSION = "bcm-diag-1.6.0"
+ALGORITHM_VERSION = "bcm-diag-1.7.0"
 
 VERDICTS = ("healthy", "outer", "inner", "ball", "no_call")
 
@@ -67,7 +67,12 @@ class Diagnosis:
     significance : dict
         ``-log10`` of the false-alarm probability per fault family.
     size_basis : str
-        What the size estimate rests on ("" when none).
+        What the size estimate rests on, or why there is none ("" without a defect).
+    size_resolution_mm : float or None
+        The longest defect this record could not size, mm (``sizing``).
+    size_below_resolution : bool
+        True when the size is reported as "smaller than size_resolution_mm":
+        ``size_mm`` None, ``size_interval_mm`` ``(0, size_resolution_mm)``.
     model_matching : bool
         Whether simulated signatures took part.
     notes : tuple of str
@@ -88,6 +93,8 @@ class Diagnosis:
     speed_refined: bool = False
     significance: dict[str, float] = field(default_factory=dict)
     size_basis: str = ""
+    size_resolution_mm: float | None = None
+    size_below_resolution: bool = False
     model_matching: bool = False
     notes: tuple[str, ...] = ()
 
@@ -114,6 +121,10 @@ class Diagnosis:
             "speed_refined": bool(self.speed_refined),
             "significance": {k: _num(v) for k, v in self.significance.items()},
             "size_basis": self.size_basis,
+            "size_resolution_mm": None
+            if self.size_resolution_mm is None
+            else _num(self.size_resolution_mm),
+            "size_below_resolution": bool(self.size_below_resolution),
             "model_matching": bool(self.model_matching),
             "notes": list(self.notes),
         }

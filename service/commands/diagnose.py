@@ -56,6 +56,8 @@ def _human(result: dict[str, Any], path: Path, fs_hz: float, n_samples: int) -> 
         interval = result.get("size_interval_mm")
         span = "" if not interval else f" (80 % interval {interval[0]:.2f}-{interval[1]:.2f})"
         lines.append(f"  size {result['size_mm']:.2f} mm{span}")
+    elif result.get("size_below_resolution"):
+        lines.append(f"  size below resolution: smaller than {result['size_resolution_mm']:.2f} mm")
     for line in result.get("evidence", [])[:6]:
         found = line.get("found_hz")
         snr = line.get("snr_db")

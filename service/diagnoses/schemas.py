@@ -70,6 +70,14 @@ class DiagnosisRead(BaseModel):
         default_factory=dict, description="-log10 false-alarm probability per fault family."
     )
     size_basis: str = Field(default="", description="What the size estimate rests on.")
+    size_resolution_mm: float | None = Field(
+        default=None, description="The longest defect this record could not size, mm."
+    )
+    size_below_resolution: bool = Field(
+        default=False,
+        description='True when the size is "smaller than size_resolution_mm": size_mm null, '
+        "size_interval_mm [0, size_resolution_mm].",
+    )
     notes: list[str] = Field(default_factory=list, description="Remarks (fallbacks, why no call).")
     algorithm_version: str = Field(description="Version of the diagnosis algorithm.")
     parameters: DiagnosisParameters = Field(description="The inputs of this run.")
@@ -110,6 +118,10 @@ class TrendPoint(BaseModel):
     confidence: float = Field(description="Probability, 0-1, that the verdict is right.")
     size_mm: float | None = Field(description="Estimated defect length, mm.")
     size_interval_mm: tuple[float, float] | None = Field(description="80 % interval, mm.")
+    size_below_resolution: bool = Field(
+        default=False, description='The size is "smaller than" the interval\'s upper end.'
+    )
+    size_basis: str = Field(default="", description="What the size rests on, or why none.")
     shaft_speed_hz: float | None = Field(description="Refined shaft speed, Hz.")
     significance: dict[str, float | None] = Field(
         description="-log10 false-alarm probability per fault family (a continuous indicator)."

@@ -153,7 +153,8 @@ def _row(record: Record, result: ModelDiagnosis, parameters: DiagnosisParameters
                 "size_basis",
                 "notes",
             )
-        },
+        }
+        | {key: data.get(key) for key in ("size_resolution_mm", "size_below_resolution")},
         algorithm_version=data["algorithm_version"],
         parameters=parameters.model_dump(mode="json"),
     )
@@ -186,6 +187,8 @@ def read_diagnosis(row: Diagnosis) -> DiagnosisRead:
         signature_match=row.signature_match,
         significance=details.get("significance", {}),
         size_basis=details.get("size_basis", ""),
+        size_resolution_mm=details.get("size_resolution_mm"),
+        size_below_resolution=bool(details.get("size_below_resolution") or False),
         notes=details.get("notes", []),
         algorithm_version=row.algorithm_version,
         parameters=DiagnosisParameters(**row.parameters),
@@ -287,6 +290,8 @@ def _trend_point(row: Diagnosis) -> TrendPoint:
         confidence=read.confidence,
         size_mm=read.size_mm,
         size_interval_mm=read.size_interval_mm,
+        size_below_resolution=read.size_below_resolution,
+        size_basis=read.size_basis,
         shaft_speed_hz=read.shaft_speed_hz,
         significance=read.significance,
         peak_snr_db=peak,

@@ -9,10 +9,16 @@ Definitions (DESIGN.md, Evaluation JSON):
 * ``recall[label]``: share of the records of that label predicted as that label.
 * ``false_alarm_rate``: share of healthy records called outer, inner or ball (a
   ``no_call`` is not an alarm). ``None`` without healthy records.
-* ``size``: over correctly classified defects with a known true size and an estimate:
-  ``n``, ``mae_mm``, ``spearman`` (rank correlation of estimate and truth; ``None``
-  below 3 pairs or with a constant side), ``coverage_80`` (share of true sizes inside
-  the 80 % interval, among those with an interval).
+* ``size``: over correctly classified defects with a known true size and a point
+  estimate: ``n``, ``mae_mm``, ``spearman`` (rank correlation of estimate and truth;
+  ``None`` below 3 pairs or with a constant side), ``coverage_80`` (share of true sizes
+  inside the 80 % interval). Beside them, over every correctly classified defect with a
+  known size and an interval, point or bound: ``n_sized``, ``coverage_80_all``,
+  ``n_below_resolution`` (reported as "smaller than X", interval ``[0, X]``) and
+  ``n_point_unresolved`` (a point estimate although the true size is below what the
+  record resolves, ``size_resolution_mm``: should be 0). ``size_min_1mm``: the same
+  over true sizes of at least 1 mm. ``size_metrics`` takes any list of records, so a
+  group's figures are the same call on the group.
 
 Records that failed (decode or diagnosis error) are not scored: they are listed in
 ``errors`` with the manifest rows that could not be read.
@@ -40,6 +46,10 @@ class SizeMetrics:
     mae_mm: float | None
     spearman: float | None
     coverage_80: float | None
+    n_sized: int = 0
+    coverage_80_all: float | None = None
+    n_below_resolution: int = 0
+    n_point_unresolved: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -47,6 +57,10 @@ class SizeMetrics:
             "mae_mm": self.mae_mm,
             "spearman": self.spearman,
             "coverage_80": self.coverage_80,
+            "n_sized": self.n_sized,
+            "coverage_80_all": self.coverage_80_all,
+            "n_below_resolution": self.n_below_resolution,
+            "n_point_unresolved": self.n_point_unresolved,
         }
 
 
@@ -78,6 +92,7 @@ class Evaluation:
             out["records"] = [r.to_dict() for r in self.records if r.ok]
         out["elapsed_s"] = self.elapsed_s
         # Extras, beside the DESIGN.md fields.
+        out["size_min_1mm"] = size_metrics(self.scored, min_true_size_mm=1.0).to_dict()
         out["n_errors"] = len(self.errors)
         out["errors"] = list(self.errors)
         out["run"] = dict(self.run)
@@ -150,31 +165,50 @@ def false_alarm_rate(results: Iterable[RecordResult]) -> float | None:
     return _share(sum(r.predicted in FAULTS for r in healthy), len(healthy))
 
 
-def size_metrics(results: Iterable[RecordResult]) -> SizeMetrics:
-    pairs = [
+def size_metrics(results: Iterable[RecordResult], *, min_true_size_mm: float = 0.0) -> SizeMetrics:
+    """Size figures over the correctly classified defects of ``results`` (any subset)."""
+    known = [
         r
         for r in results
         if r.label in FAULTS
         and r.predicted == r.label
         and r.fault_size_mm is not None
-        and r.size_mm is not None
+        and r.fault_size_mm >= min_true_size_mm
     ]
+    sized = [r for r in known if r.size_interval_mm is not None]
+    below = [r for r in sized if r.diagnosis.get("size_below_resolution")]
+    unresolved = [
+        r
+        for r in known
+        if r.size_mm is not None
+        and r.diagnosis.get("size_resolution_mm") is not None
+        and r.fault_size_mm < r.diagnosis["size_resolution_mm"]  # type: ignore[operator]
+    ]
+    extra: dict[str, Any] = {
+        "n_sized": len(sized),
+        "coverage_80_all": _share(sum(_covers(r) for r in sized), len(sized)),
+        "n_below_resolution": len(below),
+        "n_point_unresolved": len(unresolved),
+    }
+    pairs = [r for r in known if r.size_mm is not None]
     if not pairs:
-        return SizeMetrics(n=0, mae_mm=None, spearman=None, coverage_80=None)
+        return SizeMetrics(n=0, mae_mm=None, spearman=None, coverage_80=None, **extra)
     truth = [float(r.fault_size_mm) for r in pairs]  # type: ignore[arg-type]
     estimate = [float(r.size_mm) for r in pairs]  # type: ignore[arg-type]
     mae = sum(abs(e - t) for e, t in zip(estimate, truth, strict=True)) / len(pairs)
     with_interval = [r for r in pairs if r.size_interval_mm is not None]
-    covered = sum(
-        r.size_interval_mm[0] <= r.fault_size_mm <= r.size_interval_mm[1]  # type: ignore[index,operator]
-        for r in with_interval
-    )
     return SizeMetrics(
         n=len(pairs),
         mae_mm=_round(mae),
         spearman=spearman(estimate, truth),
-        coverage_80=_share(covered, len(with_interval)),
+        coverage_80=_share(sum(_covers(r) for r in with_interval), len(with_interval)),
+        **extra,
     )
+
+
+def _covers(r: RecordResult) -> bool:
+    low, high = r.size_interval_mm  # type: ignore[misc]
+    return bool(low <= r.fault_size_mm <= high)  # type: ignore[operator]
 
 
 def spearman(x: Sequence[float], y: Sequence[float]) -> float | None:

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from service.evaluation.metrics import VERDICTS, Evaluation, group_metrics
+from service.evaluation.metrics import VERDICTS, Evaluation, group_metrics, size_metrics
 from service.evaluation.runner import RecordResult
 
 # (title, key of group_metrics) of the per-group tables.
@@ -29,7 +30,7 @@ def write_report(evaluation: Evaluation, path: Path) -> list[Path]:
     confusion_png = path.with_name(f"{path.stem}_confusion.png")
     size_png = path.with_name(f"{path.stem}_size.png")
     plot_confusion(evaluation, confusion_png)
-    plot_sizes(evaluation, size_png)
+    plot_sizes(evaluation.scored, size_png)
     path.write_text(render_report(evaluation, figures=(confusion_png.name, size_png.name)))
     return [path, confusion_png, size_png]
 
@@ -61,6 +62,8 @@ def render_report(evaluation: Evaluation, *, figures: tuple[str, str] | None = N
         f"| size: MAE (mm) | {_fmt(size['mae_mm'])} |",
         f"| size: Spearman | {_fmt(size['spearman'])} |",
         f"| size: 80 % interval coverage | {_fmt(size['coverage_80'])} |",
+        f"| size: coverage incl. bounds | {_fmt(size['coverage_80_all'])} |",
+        f"| size: below resolution | {size['n_below_resolution']} |",
         "",
         "## Confusion matrix",
         "",
@@ -87,7 +90,10 @@ def render_report(evaluation: Evaluation, *, figures: tuple[str, str] | None = N
     if figures is not None:
         lines += [f"![estimated vs true size]({figures[1]})", ""]
     lines += [
-        f"{size['n']} correctly classified defects with a known size and an estimate.",
+        f"{size['n']} correctly classified defects with a known size and a point estimate, "
+        f'{size["n_below_resolution"]} reported below resolution ("smaller than X").',
+        "",
+        *size_lines(scored),
         "",
         "## Misclassified records",
         "",
@@ -131,37 +137,65 @@ def plot_confusion(evaluation: Evaluation, path: Path) -> None:
     plt.close(fig)
 
 
-def plot_sizes(evaluation: Evaluation, path: Path) -> None:
-    """Estimated vs true size, with the 80 % intervals, one marker per fault type."""
+def size_lines(records: Sequence[RecordResult]) -> list[str]:
+    """Markdown table of the size figures of ``records`` (a whole run or one group)."""
+    every, large = size_metrics(records), size_metrics(records, min_true_size_mm=1.0)
+    rows = [
+        ("point estimates: n", every.n, large.n),
+        ("MAE (mm)", every.mae_mm, large.mae_mm),
+        ("Spearman", every.spearman, large.spearman),
+        ("80 % interval coverage (points)", every.coverage_80, large.coverage_80),
+        ("sized (point or bound): n", every.n_sized, large.n_sized),
+        ("80 % interval coverage (all)", every.coverage_80_all, large.coverage_80_all),
+        ("below resolution", every.n_below_resolution, large.n_below_resolution),
+        ("point although below resolution", every.n_point_unresolved, large.n_point_unresolved),
+    ]
+    return ["| figure | all sizes | true size >= 1 mm |", "|---|---|---|"] + [
+        f"| {name} | {_fmt(a)} | {_fmt(b)} |" for name, a, b in rows
+    ]
+
+
+def plot_sizes(records: Sequence[RecordResult], path: Path, *, title: str = "") -> None:
+    """Estimated vs true size of the correctly classified defects of ``records``: points
+    with their 80 % intervals, and "smaller than X" bounds as bars from 0 to X."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 5.0))
-    pairs = [
+    known = [
         r
-        for r in evaluation.scored
-        if r.predicted == r.label and r.fault_size_mm is not None and r.size_mm is not None
+        for r in records
+        if r.ok
+        and r.predicted == r.label
+        and r.fault_size_mm is not None
+        and r.size_interval_mm is not None
     ]
     markers = {"outer": "o", "inner": "s", "ball": "^"}
     top = 0.0
     for label, marker in markers.items():
-        chosen = [r for r in pairs if r.label == label]
-        if not chosen:
-            continue
-        x = [r.fault_size_mm for r in chosen]
-        y = [r.size_mm for r in chosen]
-        low = [r.size_mm - r.size_interval_mm[0] if r.size_interval_mm else 0.0 for r in chosen]  # type: ignore[operator]
-        high = [r.size_interval_mm[1] - r.size_mm if r.size_interval_mm else 0.0 for r in chosen]  # type: ignore[operator]
-        ax.errorbar(x, y, yerr=[low, high], fmt=marker, capsize=3, label=label, alpha=0.8)
+        points = [r for r in known if r.label == label and r.size_mm is not None]
+        bounds = [r for r in known if r.label == label and r.size_mm is None]
+        if points:
+            x = [r.fault_size_mm for r in points]
+            y = [r.size_mm for r in points]
+            low = [r.size_mm - r.size_interval_mm[0] for r in points]  # type: ignore[operator,index]
+            high = [r.size_interval_mm[1] - r.size_mm for r in points]  # type: ignore[operator,index]
+            ax.errorbar(x, y, yerr=[low, high], fmt=marker, capsize=3, label=label, alpha=0.8)
+        if bounds:
+            x = [r.fault_size_mm for r in bounds]
+            y = [r.size_interval_mm[1] for r in bounds]  # type: ignore[index]
+            ax.vlines(x, 0.0, y, colors="grey", linewidth=1.0, alpha=0.6)
+            ax.plot(x, y, "v", color="grey", label=f"{label}: smaller than", alpha=0.8)
         top = max(
-            top, *x, *(r.size_interval_mm[1] if r.size_interval_mm else r.size_mm for r in chosen)
-        )  # type: ignore[type-var]
-    if pairs:
+            [top, *(r.fault_size_mm for r in known if r.label == label)]  # type: ignore[list-item]
+            + [r.size_interval_mm[1] for r in known if r.label == label]
+        )  # type: ignore[index]
+    if known:
         ax.plot([0, top * 1.05], [0, top * 1.05], "k--", linewidth=0.8, label="y = x")
-        ax.legend()
+        ax.legend(fontsize="small")
     else:
         ax.text(0.5, 0.5, "no sized defects", ha="center", va="center", transform=ax.transAxes)
     ax.set_xlabel("true size (mm)")
     ax.set_ylabel("estimated size (mm)")
-    ax.set_title("estimated vs true defect size")
+    ax.set_title(title or "estimated vs true defect size (80 % intervals)")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

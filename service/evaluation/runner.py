@@ -36,6 +36,9 @@ DIAGNOSIS_EXTRAS = (
     "signature_match",
     "notes",
     "algorithm_version",
+    "size_basis",
+    "size_resolution_mm",
+    "size_below_resolution",
 )
 
 

@@ -13,7 +13,11 @@ from typing import Any
 
 import numpy as np
 
-from tests.model.signal.bcm_synthetic import fault_orders_of, impulse_train_record
+from tests.model.signal.bcm_synthetic import (
+    entry_exit_record,
+    fault_orders_of,
+    impulse_train_record,
+)
 
 BEARING = "6205-2RS JEM SKF"
 RPM = 1797.0
@@ -66,6 +70,45 @@ def post_record(
         "/v1/records",
         params=params,
         content=_signal(kind, seed),
+        headers={**auth, "Content-Type": "application/octet-stream"},
+    )
+    assert response.status_code == 201, response.text
+    body: dict[str, Any] = response.json()
+    assert body["diagnosis_status"] == "done", body
+    return body
+
+
+PAIR_RPM = 600.0
+PAIR_FS_HZ = 51_200.0
+
+
+def post_pair_record(
+    client: Any,
+    auth: dict[str, str],
+    *,
+    delay_s: float,
+    point_id: str,
+    measured_at: datetime,
+) -> dict[str, Any]:
+    """POST an outer-race record whose passes are entry/exit pairs ``delay_s`` apart."""
+    x = entry_exit_record(
+        np.random.default_rng(round(delay_s * 1e6)),
+        fs_hz=PAIR_FS_HZ,
+        duration_s=2.0,
+        rate_hz=fault_orders_of(BEARING)["outer"] * PAIR_RPM / 60.0,
+        delay_s=delay_s,
+        snr_db=0.0,
+    )
+    params = {
+        "fs_hz": PAIR_FS_HZ,
+        "rpm": PAIR_RPM,
+        "point_id": point_id,
+        "measured_at": measured_at.isoformat(),
+    }
+    response = client.post(
+        "/v1/records",
+        params=params,
+        content=np.asarray(x, dtype="<f4").tobytes(),
         headers={**auth, "Content-Type": "application/octet-stream"},
     )
     assert response.status_code == 201, response.text

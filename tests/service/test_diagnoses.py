@@ -19,9 +19,10 @@ def test_outer_race_record_posted_is_diagnosed_outer_with_a_size(client, auth) -
     assert diagnosis["parameters"]["load_n"] == LOAD_N
     assert diagnosis["parameters"]["load_source"] == "record"
     assert diagnosis["parameters"]["model_matching"] is True
-    assert diagnosis["size_mm"] is not None
-    low, high = diagnosis["size_interval_mm"]
-    assert low <= diagnosis["size_mm"] <= high
+    # one impulse per pass: no separate entry and exit, so a bound, not a size
+    assert diagnosis["size_mm"] is None and diagnosis["size_below_resolution"] is True
+    assert diagnosis["size_interval_mm"] == [0.0, diagnosis["size_resolution_mm"]]
+    assert diagnosis["size_basis"].startswith("below resolution: smaller than")
     assert {e["family"] for e in diagnosis["evidence"]} >= {"outer"}
     assert set(diagnosis["fault_frequencies_hz"]) == {"ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz"}
     latest = client.get(f"/v1/records/{record['id']}/diagnosis", headers=auth)

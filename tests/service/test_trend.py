@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from tests.service.diagnosis_support import hours, make_point, post_record
+from tests.service.diagnosis_support import hours, make_point, post_pair_record, post_record
 
 
 def _trend(client, auth, point_id, **params):  # type: ignore[no-untyped-def]
@@ -32,7 +32,8 @@ def test_trend_follows_a_developing_fault_oldest_first(client, auth) -> None:
     assert faulty["significance"]["outer"] > healthy["significance"]["outer"]
     assert faulty["peak_snr_db"]["outer"] is not None and faulty["peak_snr_db"]["outer"] > 3
     assert healthy["peak_snr_db"]["outer"] is None
-    assert faulty["size_mm"] is not None and healthy["size_mm"] is None
+    assert faulty["size_interval_mm"] is not None and healthy["size_interval_mm"] is None
+    assert faulty["size_below_resolution"] and faulty["size_basis"]
     assert faulty["diagnosis_id"] == late["diagnosis"]["id"]
 
 
@@ -45,7 +46,8 @@ def test_trend_uses_the_latest_diagnosis_of_each_record(client, auth) -> None:
     items = _trend(client, auth, point_id)["items"]
     assert len(items) == 1
     assert items[0]["diagnosis_id"] == rerun["id"]
-    assert items[0]["size_mm"] is None
+    # the size rests on the record's events, not on the simulated signatures
+    assert items[0]["size_interval_mm"] is not None
 
 
 def test_trend_time_window_and_pages(client, auth) -> None:
@@ -75,3 +77,24 @@ def test_another_organizations_point_is_404(client, auth, other_auth) -> None:
     assert response.headers["content-type"].startswith("application/problem+json")
     unknown = "00000000-0000-4000-8000-000000000000"
     assert client.get(f"/v1/points/{unknown}/trend", headers=auth).status_code == 404
+
+
+def test_trend_gives_a_growing_defect_s_size_in_time_order(client, auth) -> None:
+    _, point_id = make_point(client, auth)
+    delays_ms = (4.0, 2.5, 6.0)  # posted out of order, measured 0, 24, 48 h apart in order
+    order = (1, 0, 2)
+    ids = {}
+    for rank, delay in zip(order, delays_ms, strict=True):
+        ids[rank] = post_pair_record(
+            client, auth, delay_s=delay * 1e-3, point_id=point_id, measured_at=hours(24 * rank)
+        )["id"]
+    items = _trend(client, auth, point_id)["items"]
+    assert [i["record_id"] for i in items] == [ids[0], ids[1], ids[2]]
+    sizes = [i["size_mm"] for i in items]
+    assert all(s is not None for s in sizes), items
+    assert sizes == sorted(sizes)
+    for item in items:
+        low, high = item["size_interval_mm"]
+        assert low <= item["size_mm"] <= high
+        assert item["significance"]["outer"] > 2
+        assert "entry-to-exit delay" in item["size_basis"]

@@ -64,3 +64,39 @@ def impulse_train_record(
     p_sig = np.mean(y**2)
     noise = rng.standard_normal(n) * np.sqrt(p_sig / 10 ** (snr_db / 10))
     return y + noise
+
+
+def entry_exit_record(
+    rng: np.random.Generator,
+    *,
+    fs_hz: float,
+    duration_s: float,
+    rate_hz: float,
+    delay_s: float,
+    snr_db: float,
+    resonance_hz: float = 6000.0,
+    damping_ratio: float = 0.1,
+    entry_ratio: float = 0.5,
+    jitter: float = 0.005,
+) -> np.ndarray:
+    """Ball passes at ``rate_hz``, each an entry event (a step: the resonance rings in
+    quadrature, ``entry_ratio`` of the exit) and ``delay_s`` later an exit impulse.
+
+    ``snr_db`` as in ``impulse_train_record``.
+    """
+    n = round(fs_hz * duration_s)
+    t_pass = np.arange(0.01, duration_s, 1.0 / rate_hz)
+    t_pass = t_pass + rng.normal(0.0, jitter / rate_hz, t_pass.size)
+    wn = 2 * np.pi * resonance_hz
+    wd = wn * np.sqrt(1 - damping_ratio**2)
+    n_ring = int(fs_hz * 8 / (damping_ratio * resonance_hz))
+    x = np.zeros(n + 2 * n_ring)
+    for t_exit in t_pass + delay_s:
+        for t0, amp, phase in ((t_exit - delay_s, entry_ratio, np.pi / 2), (t_exit, 1.0, 0.0)):
+            i0 = int(np.floor(t0 * fs_hz))
+            tt = (np.arange(n_ring) - (t0 * fs_hz - i0)) / fs_hz
+            ring = amp * np.exp(-damping_ratio * wn * tt) * np.sin(wd * tt + phase)
+            x[i0 : i0 + n_ring] += np.where(tt >= 0.0, ring, 0.0)
+    y = x[:n]
+    p_sig = np.mean(y**2)
+    return y + rng.standard_normal(n) * np.sqrt(p_sig / 10 ** (snr_db / 10))

@@ -7,7 +7,7 @@ import io
 import pytest
 
 from service.evaluation import build_evaluation
-from service.evaluation.metrics import spearman
+from service.evaluation.metrics import size_metrics, spearman
 from service.evaluation.progress import Progress
 from service.evaluation.runner import RecordResult
 
@@ -89,7 +89,7 @@ def test_json_has_the_design_fields_in_order() -> None:
         "elapsed_s",
     ]
     assert list(data)[: len(design)] == design
-    assert list(data["size"]) == ["n", "mae_mm", "spearman", "coverage_80"]
+    assert list(data["size"])[:4] == ["n", "mae_mm", "spearman", "coverage_80"]
     record = data["records"][3]
     assert list(record)[:6] == [
         "file",
@@ -133,3 +133,44 @@ def test_progress_bar_draws_on_a_terminal_only() -> None:
     quiet.advance()
     quiet.close()
     assert pipe.getvalue() == ""
+
+
+def _bounded(index: int, true_size: float, bound: float) -> RecordResult:
+    """An outer-race record sized "smaller than ``bound``"."""
+    return RecordResult(
+        index=index,
+        file=f"b{index}.npz",
+        label="outer",
+        predicted="outer",
+        confidence=0.9,
+        size_mm=None,
+        size_interval_mm=(0.0, bound),
+        manifest={"row": index + 2, "fault_size_mm": true_size},
+        diagnosis={"size_below_resolution": True, "size_resolution_mm": bound},
+    )
+
+
+def test_size_figures_count_bounds_and_points_that_the_record_cannot_resolve() -> None:
+    unresolved_point = RecordResult(
+        index=20,
+        file="p.npz",
+        label="inner",
+        predicted="inner",
+        confidence=0.9,
+        size_mm=1.1,
+        size_interval_mm=(0.9, 2.0),
+        manifest={"row": 22, "fault_size_mm": 0.5},
+        diagnosis={"size_below_resolution": False, "size_resolution_mm": 0.8},
+    )
+    records = [*RESULTS, _bounded(10, 0.3, 0.7), _bounded(11, 2.0, 1.2), unresolved_point]
+    size = size_metrics(records)
+    # points: records 3, 4, 5 and the unresolved one; bounds: 10 (covers), 11 (misses)
+    assert size.n == 4
+    assert size.n_sized == 6
+    assert size.n_below_resolution == 2
+    assert size.n_point_unresolved == 1
+    assert size.coverage_80 == pytest.approx(2 / 4)
+    assert size.coverage_80_all == pytest.approx(3 / 6)
+    large = size_metrics(records, min_true_size_mm=1.0)
+    assert (large.n, large.n_sized, large.n_below_resolution) == (1, 2, 1)
+    assert build_evaluation(records, elapsed_s=0.0).to_dict()["size_min_1mm"] == large.to_dict()

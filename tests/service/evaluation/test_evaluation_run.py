@@ -75,6 +75,7 @@ def test_cli_json_and_report(
     for section in ("### label", "### fault size (mm)", "### load (hp)", "### bearing"):
         assert section in text
     assert "## Misclassified records\n\nNone." in text
+    assert "| below resolution |" in text and "| figure | all sizes | true size >= 1 mm |" in text
     for png in ("eval_confusion.png", "eval_size.png"):
         assert (report.parent / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert f"({png})" in text
