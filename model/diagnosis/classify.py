@@ -29,9 +29,11 @@ Pipeline
      unless model matching separates the two (score ratio >= ``MATCH_RATIO``).
 5. Model matching (``model_matching=True``): the simulated signature library
    for this bearing, speed and load (``signatures``), a match score per
-   hypothesis (``match.score_signatures``) and the size with its 80 % interval
-   (``sizing.estimate_size``). Matching only breaks ties between significant
-   families; it never turns a healthy record faulty.
+   hypothesis (``match.score_signatures``). Matching only breaks ties between
+   significant families; it never turns a healthy record faulty.
+6. Size (outer, inner, ball verdicts, with or without model matching): the
+   entry-to-exit delay on the verdict's band over the record's first passes
+   (``sizing.estimate_size``), or "smaller than X" below the record's resolution.
 
 Confidence
 ----------
@@ -179,8 +181,7 @@ def diagnose(
     # each other into envelope lines the noise law does not know (checked: the
     # raw view raised false alarms on healthy records).
     whitened = map(whitened_spectrum, prepended(raw, raws))
-    first = raw  # sizing reads the entry/exit echo from the first, unwhitened block
-    del raw
+    del raw  # freed once the scan has moved past the first block
     scans = {
         "whitened": scan_spectrum(
             whitened,
@@ -208,23 +209,32 @@ def diagnose(
         verdict, conf = "no_call", 0.5
     if verdict in evidence:
         notes.append(f"{verdict} evidence from the {view_of[verdict]} record")
-    size = _size(first, verdict, evidence, geometry, speed)
+    size = _size(x, fs, verdict, evidence, geometry, speed)
     return _assemble(
         verdict, conf, speed, ff, scan, evidence, sig, matches, model_matching, notes, size
     )
 
 
 def _size(
-    first: Any, verdict: str, found: dict[str, FamilyEvidence], geometry: Any, speed: Any
+    x: RecordSource,
+    fs: float,
+    verdict: str,
+    found: dict[str, FamilyEvidence],
+    geometry: Any,
+    speed: SpeedEstimate,
 ) -> Any:
-    """Entry/exit size of the verdict's defect on its band (``sizing.estimate_size``)."""
+    """Entry/exit size of the verdict's defect on its band (``sizing.estimate_size``),
+    from the first ``sizing_span_s`` of the record (enough passes, a short FFT)."""
     if verdict not in ("outer", "inner", "ball") or verdict not in found:
         return None
+    from model.diagnosis.entry_exit import sizing_span_s
     from model.diagnosis.sizing import estimate_size
+    from model.signal._filterbank import record_spectrum
 
     ev = found[verdict]
+    n = min(x.n_samples, math.ceil(sizing_span_s(ev.found_fault_hz) * fs))
     return estimate_size(
-        first,
+        record_spectrum(x.block(0, n), fs),
         hypothesis=verdict,
         band_hz=ev.band_hz,
         fault_hz=ev.found_fault_hz,

@@ -1,46 +1,42 @@
 """Entry-to-exit time of a rolling element over a localized defect.
 
 A ball that meets a defect changes its load twice: where it enters (the race
-falls away under it) and where it leaves (it strikes the far edge and is
-reloaded). Each change rings the structure, so every ball pass holds two
-responses of one transfer path, ``h(t) + a h(t - dt)``, and the pass' energy
-spectrum is ``|H(f)|^2 |1 + a exp(-2 pi i f dt)|^2``: a ripple of period
-``1 / dt`` across the band, whatever the phase of the two responses and however
-long they ring (Sawalhi & Randall 2011 use the same echo to track spall size).
+falls away under it) and where it leaves (it is reloaded at the far edge). Each
+change rings the structure, so a ball pass holds two onsets of energy in the
+band, ``dt`` apart (Sawalhi & Randall 2011; the Hertzian simulator of
+``model.bearing`` shows the same pair, ``L / v`` apart, with the rotor bouncing
+in between).
 
 Measurement (:func:`measure_entry_exit`)
 ----------------------------------------
-1. The complex envelope of the diagnosis band (``band_envelope`` of the record
-   spectrum the diagnosis already holds; no new FFT of the record).
+1. The complex envelope of the diagnosis band (``band_envelope``).
 2. Ball passes: peaks of the squared envelope at least 0.6 fault periods apart,
-   the stronger half kept (inner-race passes outside the load zone carry noise).
-3. Synchronous average: the squared envelope of every pass, aligned on its peak,
-   averaged; its decay after the peak gives the ringing time ``tau`` (amplitude
-   ``1/e`` time).
-4. The passes' energy spectra (a Hann window over ``+/- span`` about each peak)
-   averaged; the delay is the largest peak of the magnitude of the cepstrum of
-   their logarithm (over the band's inner 80 %) between ``dt_min`` and
-   ``dt_max``. Its significance: cepstral values of noise are complex Gaussian,
-   so ``p = n_q exp(-(c_peak / sigma)^2)`` with ``sigma`` from the median over
-   the search window (a Rayleigh law, Bonferroni over the ``n_q`` quefrencies).
-5. The 80 % interval of ``dt``: the delay found in each half of the passes, and
-   one quefrency bin each side.
+   the stronger half kept (inner-race passes outside the load zone carry noise),
+   at most ``_MAX_PASSES``.
+3. Synchronous average: each pass' squared envelope (``+/- 1.25 dt_max``, scaled
+   by its peak) aligned on the running average by cross-correlation (two
+   rounds: a pass whose strongest event is the entry lines up with one whose is
+   the exit), then averaged; ``tau``, the ringing time, from its decay.
+4. Onsets: rises of the envelope over one onset width ``1 / B``, tested over
+   passes (one-sided z, Bonferroni over the segment); the strongest, and the
+   farthest other within ``dt_max`` that is at least ``_MIN_RISE_SHARE`` of it.
+   ``dt`` is their separation; it counts only if at least ``dt_min`` and if each
+   half of the passes shows the same pair (within the timing width) on its own.
+5. Timing width: ``2 / B`` plus one envelope sample, each side.
 
 Resolution
 ----------
-``dt_min = max(_Q_BANDS / B, _Q_TAU * tau)``: the ripple needs several periods
-within the band ``B``, and the ringing's own log spectrum occupies quefrencies up
-to a few ``tau`` (a resonance of decay time ``tau`` has a cepstrum falling as
-``exp(-q / tau) / q``). Both constants were set on simulated records (the
-Hertzian simulator through a housing mode), never on measured ones.
+``dt_min = 4 / B``: two onset widths for each onset. The ringing time does not
+limit the onset timing (a later onset rises on the earlier one's tail), but is
+reported. ``dt_max = 0.4`` fault periods: longer delays reach the next pass.
+Both the constants and the method were set on simulated records (the simulator
+through a housing mode, and synthetic step + impulse pairs), never on measured ones.
 
 References
 ----------
 Sawalhi N., Randall R.B., "Vibration response of spalled rolling element
 bearings: observations, simulations and signal processing techniques to track
 the spall size", MSSP 25 (2011) 846-870.
-Bogert B.P., Healy M.J.R., Tukey J.W., "The quefrency alanysis of time series
-for echoes", Proc. Symp. Time Series Analysis (1963) 209-243.
 """
 
 from __future__ import annotations
@@ -64,9 +60,10 @@ __all__ = [
     "contact_speed_m_s",
     "measure_entry_exit",
     "rolling_speed_m_s",
+    "sizing_span_s",
 ]
 
-# False-alarm probability of the cepstral peak (over the quefrencies searched).
+# False-alarm probability of an onset (over the segment searched).
 DETECTION_P = 0.01
 # Smallest separable delay, in onset widths 1 / B (two widths for each onset).
 _ONSET_WIDTHS = 4.0
@@ -79,7 +76,7 @@ _KEPT_SHARE = 0.5
 # Fewest passes for a measurement (each half-estimate needs a few).
 MIN_PASSES = 16
 # Passes averaged at most (more add nothing but time).
-_MAX_PASSES = 400
+_MAX_PASSES = 100
 # Longest delay searched, share of a fault period (two passes must not overlap).
 _MAX_PERIOD_SHARE = 0.4
 _FAMILIES = ("outer", "inner", "ball")
@@ -92,11 +89,12 @@ class EventTiming:
     Attributes
     ----------
     detected : bool
-        True when the cepstral peak is significant at ``DETECTION_P``.
+        True when two separate onsets are significant at ``DETECTION_P`` and repeated
+        in both halves of the passes.
     dt_s : float
         Entry-to-exit delay, s (NaN when not measured).
     dt_interval_s : tuple of float
-        Its interval (half-record spread and one quefrency bin), s.
+        Its interval (the timing width each side), s.
     resolution_s : float
         Smallest delay the band and the ringing let this record separate, s.
     max_delay_s : float
@@ -186,6 +184,11 @@ def contact_speed_m_s(geometry: Any, *, family: str, fault_hz: float) -> float:
     raise ParameterError(f"family must be one of {_FAMILIES}, got {family!r}")
 
 
+def sizing_span_s(fault_hz: float) -> float:
+    """Record length that holds the passes ``measure_entry_exit`` uses at most, s."""
+    return (_MAX_PASSES / _KEPT_SHARE + 2.0) / _positive("fault_hz", fault_hz)
+
+
 def measure_entry_exit(
     spectrum: RecordSpectrum,
     *,
@@ -193,13 +196,13 @@ def measure_entry_exit(
     fault_hz: float,
     max_delay_s: float | None = None,
 ) -> EventTiming:
-    """Entry-to-exit delay from the cepstrum of the synchronous-averaged passes.
+    """Entry-to-exit delay from the onsets of the synchronous-averaged passes.
 
     Parameters
     ----------
     spectrum : RecordSpectrum
         FFT of the record (``model.signal._filterbank.record_spectrum``), not
-        whitened: whitening would flatten the ripple the delay is read from.
+        whitened: the onsets are those of the structure's own response.
     band_hz : tuple of float
         ``(lo, hi)`` band, Hz, ``0 <= lo < hi <= fs / 2``.
     fault_hz : float
@@ -218,8 +221,8 @@ def measure_entry_exit(
 
     Notes
     -----
-    The pass spectrum ``|H|^2 |1 + a e^{-2 pi i f dt}|^2`` has log ripple
-    ``2 a cos(2 pi f dt)`` for small ``a``: a cepstral peak at quefrency ``dt``.
+    ``dt`` is the separation of two significant onsets of the averaged squared
+    envelope, ``4 / B <= dt <= dt_max`` (module docstring).
     """
     if not isinstance(spectrum, RecordSpectrum):
         raise ParameterError(f"spectrum must be a RecordSpectrum, got {type(spectrum).__name__}")
@@ -254,10 +257,14 @@ def measure_entry_exit(
             f"entry-exit not resolvable: the band ({bw:.0f} Hz) separates delays >= "
             f"{resolution * 1e3:.2f} ms only, longer than the {dt_max * 1e3:.2f} ms searched",
         )  # fmt: skip
-    onsets, p = _onsets(seg, fs_env, bw, max_lag=int(dt_max * fs_env))
+    max_lag = int(dt_max * fs_env)
+    onsets, p = _onsets(seg, fs_env, bw, max_lag=max_lag)
     width = _ONSET_WIDTHS / (2.0 * bw) + 1.0 / fs_env
     dt = (onsets[-1] - onsets[0]) / fs_env if onsets.size >= 2 else 0.0
-    detected = onsets.size >= 2 and dt >= resolution
+    # Split-half check: each half of the passes must show the same pair on its own.
+    halves = [_onsets(seg[k::2], fs_env, bw, max_lag=max_lag)[0] for k in (0, 1)]
+    repeated = all(h.size >= 2 and abs((h[-1] - h[0]) / fs_env - dt) <= width for h in halves)
+    detected = onsets.size >= 2 and dt >= resolution and repeated
     dt_lo, dt_hi = max(dt - width, 0.0), dt + width
     band_txt = f"{env.band_hz[0]:.0f}-{env.band_hz[1]:.0f} Hz"
     if detected:
@@ -268,10 +275,14 @@ def measure_entry_exit(
             f"(p = {p:.1e}); resolves >= {resolution * 1e3:.2f} ms, ringing tau {tau * 1e3:.2f} ms"
         )
     else:
+        seen = (
+            f"a pair {dt * 1e3:.2f} ms apart not repeated in both halves of the passes"
+            if onsets.size >= 2 and dt >= resolution
+            else f"{onsets.size} significant onsets"
+        )
         note = (
             f"no separate entry and exit events at >= {resolution * 1e3:.2f} ms "
-            f"({onsets.size} significant onsets, {peaks.size} passes in {band_txt}, "
-            f"ringing tau {tau * 1e3:.2f} ms)"
+            f"({seen}, {peaks.size} passes in {band_txt}, ringing tau {tau * 1e3:.2f} ms)"
         )
     return EventTiming(
         detected=detected,
