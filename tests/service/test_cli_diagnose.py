@@ -108,6 +108,8 @@ def test_human_summary(
     assert code == 0
     assert out.startswith("rec.npz: outer (confidence ")
     assert "24000 samples at 12000 Hz" in out and "BPFO 107." in out
+    # one impulse per pass: the size is a bound
+    assert "size below resolution: smaller than " in out
 
 
 def test_fs_hz_overrides_the_file_with_a_warning(

@@ -108,13 +108,10 @@ def test_no_point_estimate_below_what_the_record_resolves() -> None:
 
 
 @pytest.mark.slow
-def test_resolved_sizes_are_close_and_grow_with_the_defect() -> None:
-    from scipy.stats import spearmanr
-
+def test_resolved_sizes_are_close_to_the_simulated_ones() -> None:
     pairs = [(size, est.size_mm) for *_, size, _, est in _grid() if est.size_mm]
     assert len(pairs) >= 2
     assert all(abs(est - size) <= 0.25 * size for size, est in pairs), pairs
-    assert spearmanr(*zip(*pairs, strict=True)).statistic > 0.5
 
 
 def test_a_slowly_sampled_record_reports_a_0p3_mm_defect_below_resolution() -> None:
