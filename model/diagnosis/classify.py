@@ -53,6 +53,7 @@ from typing import Any
 import numpy as np
 
 from model.bearing import fault_frequencies
+from model.diagnosis.entry_exit import sizing_span_s
 from model.diagnosis.result import ALGORITHM_VERSION, Diagnosis, EvidenceLine
 from model.errors import ParameterError
 from model.signal._filterbank import whitened_spectrum
@@ -156,6 +157,11 @@ def diagnose(
         raise ParameterError(f"model_matching must be a bool, got {model_matching!r}")
 
     notes: list[str] = []
+    # The sizing's span at the slowest fault rate the speed search allows, kept as the
+    # first block is read (a block source is read once).
+    nominal_ff = fault_frequencies(geometry, shaft_speed_hz=nominal_hz)
+    slowest = min(nominal_ff.bpfo_hz, nominal_ff.bpfi_hz, 2.0 * nominal_ff.bsf_hz)
+    x.keep_head(math.ceil(sizing_span_s(slowest / (1.0 + SPEED_SEARCH_FRACTION)) * fs))
     n_blocks, raws = record_blocks(
         x, fs_hz=fs, shaft_speed_hz=nominal_hz, max_samples=MAX_BLOCK_SAMPLES
     )
@@ -227,14 +233,13 @@ def _size(
     from the first ``sizing_span_s`` of the record (enough passes, a short FFT)."""
     if verdict not in ("outer", "inner", "ball") or verdict not in found:
         return None
-    from model.diagnosis.entry_exit import sizing_span_s
     from model.diagnosis.sizing import estimate_size
     from model.signal._filterbank import record_spectrum
 
     ev = found[verdict]
     n = min(x.n_samples, math.ceil(sizing_span_s(ev.found_fault_hz) * fs))
     return estimate_size(
-        record_spectrum(x.block(0, n), fs),
+        record_spectrum(x.head(n), fs),
         hypothesis=verdict,
         band_hz=ev.band_hz,
         fault_hz=ev.found_fault_hz,

@@ -65,6 +65,8 @@ class RecordSource:
             raise ParameterError(f"{name} must hold at least {min_length} samples, got {n}")
         self.n_samples = n
         self._read_to = 0  # a block source: every sample before this one was checked
+        self._head_wanted = 0
+        self._head: np.ndarray | None = None
 
     def block(self, start: int, stop: int) -> np.ndarray:
         """Samples ``start:stop`` as a finite 1-D float64 array."""
@@ -81,7 +83,25 @@ class RecordSource:
             )
         if start <= self._read_to:
             self._read_to = max(self._read_to, stop)
+        if start == 0 and self._head_wanted and self._head is None:
+            self._head = out[: self._head_wanted].copy()
         return out
+
+    def keep_head(self, n: int) -> None:
+        """Keep a copy of the first ``n`` samples when block 0 is read (see :meth:`head`)."""
+        self._head_wanted = max(int(n), 0)
+
+    def head(self, n: int) -> np.ndarray:
+        """The first ``n`` samples (fewer if the first block read was shorter), float64.
+
+        From the array, or from the copy :meth:`keep_head` asked for: a block source
+        is not read a second time.
+        """
+        if self._array is not None:
+            return np.asarray(self._array[: min(n, self.n_samples)], dtype=np.float64)
+        if self._head is None:
+            raise ParameterError(f"{self.name}: no head kept (call keep_head before reading)")
+        return self._head[:n]
 
     def check_rest(self) -> None:
         """Read and check the samples no block has covered (a block source's tail)."""

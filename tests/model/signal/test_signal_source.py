@@ -101,3 +101,16 @@ def test_a_source_that_reads_short_is_an_error() -> None:
 
     with pytest.raises(ParameterError, match="read 99 samples, expected 100"):
         RecordSource("samples", Short(np.zeros(300))).block(0, 100)
+
+
+def test_head_of_a_block_source_is_the_copy_kept_as_block_0_was_read() -> None:
+    x = np.arange(1000, dtype=np.float32)
+    source = RecordSource("samples", ArrayBlocks(x), min_length=16)
+    with pytest.raises(ParameterError, match="no head kept"):
+        source.head(10)
+    source.keep_head(300)
+    source.block(0, 500)
+    source.block(500, 1000)
+    np.testing.assert_array_equal(source.head(200), x[:200])
+    assert source.head(400).size == 300  # only what was asked to be kept
+    assert RecordSource("samples", x).head(5).tolist() == [0.0, 1.0, 2.0, 3.0, 4.0]
