@@ -29,9 +29,11 @@ Pipeline
      unless model matching separates the two (score ratio >= ``MATCH_RATIO``).
 5. Model matching (``model_matching=True``): the simulated signature library
    for this bearing, speed and load (``signatures``), a match score per
-   hypothesis (``match.score_signatures``) and the size with its 80 % interval
-   (``sizing.estimate_size``). Matching only breaks ties between significant
-   families; it never turns a healthy record faulty.
+   hypothesis (``match.score_signatures``). Matching only breaks ties between
+   significant families; it never turns a healthy record faulty.
+6. Size (outer, inner, ball verdicts, with or without model matching): the
+   entry-to-exit delay on the verdict's band over the record's first passes
+   (``sizing.estimate_size``), or "smaller than X" below the record's resolution.
 
 Confidence
 ----------
@@ -53,6 +55,7 @@ import numpy as np
 
 from model.bearing import fault_frequencies
 from model.diagnosis.calibration import calibrated_confidence
+from model.diagnosis.entry_exit import sizing_span_s
 from model.diagnosis.result import ALGORITHM_VERSION, Diagnosis, EvidenceLine
 from model.errors import ParameterError
 from model.signal._filterbank import whitened_spectrum
@@ -175,11 +178,15 @@ def diagnose(
         raise ParameterError(f"model_matching must be a bool, got {model_matching!r}")
 
     notes: list[str] = []
+    # The sizing's span at the slowest fault rate the speed search allows, kept as the
+    # first block is read (a block source is read once).
+    nominal_ff = fault_frequencies(geometry, shaft_speed_hz=nominal_hz)
+    slowest = min(nominal_ff.bpfo_hz, nominal_ff.bpfi_hz, 2.0 * nominal_ff.bsf_hz)
+    x.keep_head(math.ceil(sizing_span_s(slowest / (1.0 + SPEED_SEARCH_FRACTION)) * fs))
     monitor = QualityMonitor(fs_hz=fs)
     dead = _dead_record(x, fs, monitor)
     if dead is not None:
-        ff0 = fault_frequencies(geometry, shaft_speed_hz=nominal_hz)
-        return _unscanned(dead, _nominal(nominal_hz, SPEED_SEARCH_FRACTION), ff0, notes)
+        return _unscanned(dead, _nominal(nominal_hz, SPEED_SEARCH_FRACTION), nominal_ff, notes)
     x.observers.append(monitor)
     n_blocks, raws = record_blocks(
         x, fs_hz=fs, shaft_speed_hz=nominal_hz, max_samples=MAX_BLOCK_SAMPLES
@@ -277,6 +284,7 @@ def diagnose(
         n_revolutions=n_revs,
         decoy_p=decoy_p.get(verdict, 1.0),
     )
+    size = _size(x, fs, verdict, evidence, geometry, speed)
     return _assemble(
         verdict,
         conf,
@@ -291,6 +299,35 @@ def diagnose(
         model_matching,
         notes,
         quality,
+        size,
+    )
+
+
+def _size(
+    x: RecordSource,
+    fs: float,
+    verdict: str,
+    found: dict[str, FamilyEvidence],
+    geometry: Any,
+    speed: SpeedEstimate,
+) -> Any:
+    """Entry/exit size of the verdict's defect on its band (``sizing.estimate_size``),
+    from the first ``sizing_span_s`` of the record (enough passes, a short FFT)."""
+    if verdict not in ("outer", "inner", "ball") or verdict not in found:
+        return None
+    from model.diagnosis.sizing import estimate_size
+    from model.signal._filterbank import record_spectrum
+
+    ev = found[verdict]
+    n = min(x.n_samples, math.ceil(sizing_span_s(ev.found_fault_hz) * fs))
+    return estimate_size(
+        record_spectrum(x.head(n), fs),
+        hypothesis=verdict,
+        band_hz=ev.band_hz,
+        fault_hz=ev.found_fault_hz,
+        geometry=geometry,
+        shaft_speed_hz=speed.shaft_speed_hz,
+        speed_uncertainty_hz=speed.uncertainty_hz,
     )
 
 
@@ -561,6 +598,7 @@ def _assemble(
     model_matching: bool,
     notes: list[str],
     quality: RecordQuality,
+    size: Any = None,
 ) -> Diagnosis:
     # the lines of the families that count: a called family's are always there
     evidence = tuple(
@@ -574,19 +612,11 @@ def _assemble(
         band = found[verdict].band_hz
     else:
         band = scan.kurtogram.best_band_hz
-    size_mm = None
-    size_iv = None
-    size_basis = ""
     match_scores: dict[str, float] = {}
     if matches is not None:
         match_scores = _match_distribution(matches.scores)
-        if verdict in matches.matches:
-            from model.diagnosis.sizing import estimate_size
-
-            est = estimate_size(matches, hypothesis=verdict)
-            size_mm, size_iv, size_basis = est.size_mm, est.interval_mm, est.note
     elif model_matching is False:
-        notes.append("model matching off: no signature scores, no size")
+        notes.append("model matching off: no signature scores")
     return Diagnosis(
         verdict=verdict,
         confidence=float(np.clip(conf, 0.0, 1.0)),
@@ -600,15 +630,17 @@ def _assemble(
         },
         evidence=evidence,
         signature_match=match_scores,
-        size_mm=size_mm,
-        size_interval_mm=size_iv,
+        size_mm=None if size is None else size.size_mm,
+        size_interval_mm=None if size is None else size.interval_mm,
+        size_resolution_mm=None if size is None else size.resolution_mm,
+        size_below_resolution=False if size is None else size.below_resolution,
         algorithm_version=ALGORITHM_VERSION,
         shaft_speed_uncertainty_hz=speed.uncertainty_hz,
         speed_refined=speed.refined,
         significance={k: float(v) for k, v in sig.items()},
         weak=dict(weak),
         decoy_p=dict(decoy_p),
-        size_basis=size_basis,
+        size_basis="" if size is None else size.basis,
         model_matching=model_matching,
         notes=tuple(notes),
         quality=quality,

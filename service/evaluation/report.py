@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +14,7 @@ from service.evaluation.metrics import (
     CalibrationMetrics,
     Evaluation,
     group_metrics,
+    size_metrics,
 )
 from service.evaluation.runner import RecordResult
 
@@ -42,7 +43,7 @@ def write_report(evaluation: Evaluation, path: Path) -> list[Path]:
         "reliability": path.with_name(f"{path.stem}_reliability.png"),
     }
     plot_confusion(evaluation, figures["confusion"])
-    plot_sizes(evaluation, figures["size"])
+    plot_sizes(evaluation.scored, figures["size"])
     plot_reliability({"all calls": evaluation.calibration}, figures["reliability"])
     for column, groups in evaluation.groups.items():
         png = path.with_name(f"{path.stem}_reliability_{_file_part(column)}.png")
@@ -102,7 +103,10 @@ def render_report(evaluation: Evaluation, *, figures: Mapping[str, str] | None =
     if "size" in figures:
         lines += [f"![estimated vs true size]({figures['size']})", ""]
     lines += [
-        f"{size['n']} correctly classified defects with a known size and an estimate.",
+        f"{size['n']} correctly classified defects with a known size and a point estimate, "
+        f'{size["n_below_resolution"]} reported below resolution ("smaller than X").',
+        "",
+        *size_lines(scored),
         "",
         "## Misclassified records",
         "",
@@ -141,6 +145,8 @@ def figure_rows(figures: Mapping[str, Any]) -> dict[str, str]:
             "size: MAE (mm)": _fmt(size["mae_mm"]),
             "size: Spearman": _fmt(size["spearman"]),
             "size: 80 % interval coverage": _fmt(size["coverage_80"]),
+            "size: coverage incl. bounds": _fmt(size.get("coverage_80_all")),
+            "size: below resolution": str(size.get("n_below_resolution", 0)),
         }
     )
     cal = figures["calibration"]
@@ -237,37 +243,65 @@ def plot_confusion(evaluation: Evaluation, path: Path) -> None:
     plt.close(fig)
 
 
-def plot_sizes(evaluation: Evaluation, path: Path) -> None:
-    """Estimated vs true size, with the 80 % intervals, one marker per fault type."""
+def size_lines(records: Sequence[RecordResult]) -> list[str]:
+    """Markdown table of the size figures of ``records`` (a whole run or one group)."""
+    every, large = size_metrics(records), size_metrics(records, min_true_size_mm=1.0)
+    rows = [
+        ("point estimates: n", every.n, large.n),
+        ("MAE (mm)", every.mae_mm, large.mae_mm),
+        ("Spearman", every.spearman, large.spearman),
+        ("80 % interval coverage (points)", every.coverage_80, large.coverage_80),
+        ("sized (point or bound): n", every.n_sized, large.n_sized),
+        ("80 % interval coverage (all)", every.coverage_80_all, large.coverage_80_all),
+        ("below resolution", every.n_below_resolution, large.n_below_resolution),
+        ("point although below resolution", every.n_point_unresolved, large.n_point_unresolved),
+    ]
+    return ["| figure | all sizes | true size >= 1 mm |", "|---|---|---|"] + [
+        f"| {name} | {_fmt(a)} | {_fmt(b)} |" for name, a, b in rows
+    ]
+
+
+def plot_sizes(records: Sequence[RecordResult], path: Path, *, title: str = "") -> None:
+    """Estimated vs true size of the correctly classified defects of ``records``: points
+    with their 80 % intervals, and "smaller than X" bounds as bars from 0 to X."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 5.0))
-    pairs = [
+    known = [
         r
-        for r in evaluation.scored
-        if r.predicted == r.label and r.fault_size_mm is not None and r.size_mm is not None
+        for r in records
+        if r.ok
+        and r.predicted == r.label
+        and r.fault_size_mm is not None
+        and r.size_interval_mm is not None
     ]
     markers = {"outer": "o", "inner": "s", "ball": "^"}
     top = 0.0
     for label, marker in markers.items():
-        chosen = [r for r in pairs if r.label == label]
-        if not chosen:
-            continue
-        x = [r.fault_size_mm for r in chosen]
-        y = [r.size_mm for r in chosen]
-        low = [r.size_mm - r.size_interval_mm[0] if r.size_interval_mm else 0.0 for r in chosen]  # type: ignore[operator]
-        high = [r.size_interval_mm[1] - r.size_mm if r.size_interval_mm else 0.0 for r in chosen]  # type: ignore[operator]
-        ax.errorbar(x, y, yerr=[low, high], fmt=marker, capsize=3, label=label, alpha=0.8)
+        points = [r for r in known if r.label == label and r.size_mm is not None]
+        bounds = [r for r in known if r.label == label and r.size_mm is None]
+        if points:
+            x = [r.fault_size_mm for r in points]
+            y = [r.size_mm for r in points]
+            low = [r.size_mm - r.size_interval_mm[0] for r in points]  # type: ignore[operator,index]
+            high = [r.size_interval_mm[1] - r.size_mm for r in points]  # type: ignore[operator,index]
+            ax.errorbar(x, y, yerr=[low, high], fmt=marker, capsize=3, label=label, alpha=0.8)
+        if bounds:
+            x = [r.fault_size_mm for r in bounds]
+            y = [r.size_interval_mm[1] for r in bounds]  # type: ignore[index]
+            ax.vlines(x, 0.0, y, colors="grey", linewidth=1.0, alpha=0.6)
+            ax.plot(x, y, "v", color="grey", label=f"{label}: smaller than", alpha=0.8)
         top = max(
-            top, *x, *(r.size_interval_mm[1] if r.size_interval_mm else r.size_mm for r in chosen)
-        )  # type: ignore[type-var]
-    if pairs:
+            [top, *(r.fault_size_mm for r in known if r.label == label)]  # type: ignore[list-item]
+            + [r.size_interval_mm[1] for r in known if r.label == label]
+        )  # type: ignore[index]
+    if known:
         ax.plot([0, top * 1.05], [0, top * 1.05], "k--", linewidth=0.8, label="y = x")
-        ax.legend()
+        ax.legend(fontsize="small")
     else:
         ax.text(0.5, 0.5, "no sized defects", ha="center", va="center", transform=ax.transAxes)
     ax.set_xlabel("true size (mm)")
     ax.set_ylabel("estimated size (mm)")
-    ax.set_title("estimated vs true defect size")
+    ax.set_title(title or "estimated vs true defect size (80 % intervals)")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

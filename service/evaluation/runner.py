@@ -37,6 +37,9 @@ DIAGNOSIS_EXTRAS = (
     "notes",
     "algorithm_version",
     "quality",  # {"ok", "flags", "message"}, when the diagnosis checked the record
+    "size_basis",
+    "size_resolution_mm",
+    "size_below_resolution",
 )
 
 
