@@ -20,6 +20,7 @@ from service.problems import as_problem_json, problem_responses
 from service.records.router import router as records_router
 from service.simulations.router import router as simulations_router
 from service.spectra.router import router as spectra_router
+from service.ui.router import install_console
 from service.workers import WorkerPool
 
 API_VERSION = "0.1.0"
@@ -44,6 +45,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     install_error_handlers(app)
     app.include_router(health_router)
     app.include_router(_v1_router())
+    install_console(app)
     _document_problems(app)
     return app
 

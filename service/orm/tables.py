@@ -8,6 +8,7 @@ from service.orm.bearings import Bearing
 from service.orm.diagnoses import Diagnosis, SignatureLibraryEntry
 from service.orm.organizations import ApiKey, Organization
 from service.orm.records import Record
+from service.orm.ui_sessions import UiSession
 
 __all__ = [
     "ApiKey",
@@ -19,4 +20,5 @@ __all__ = [
     "Point",
     "Record",
     "SignatureLibraryEntry",
+    "UiSession",
 ]

@@ -52,21 +52,7 @@ def record_spectrum(
     record = get_record(session, org_id, record_id)
     diagnosis = diagnoses_repository.latest_for_record(session, org_id, record_id)
     band = _band(diagnosis, band_low_hz, band_high_hz)
-    if diagnosis is not None:
-        faults = dict(diagnosis.fault_frequencies_hz)
-        speed = diagnosis.shaft_speed_hz
-    else:
-        geometry = geometry_for(
-            session, org_id, bearing_id=record.bearing_id, bearing_name=record.bearing_name
-        )
-        speed = record.rpm / 60.0
-        ff = fault_frequencies(geometry, shaft_speed_hz=speed)
-        faults = {
-            "ftf_hz": ff.ftf_hz,
-            "bpfo_hz": ff.bpfo_hz,
-            "bpfi_hz": ff.bpfi_hz,
-            "bsf_hz": ff.bsf_hz,
-        }
+    faults, speed = fault_basis(session, org_id, record, diagnosis)
     view = envelope_view(
         read_samples(settings, record),
         fs_hz=record.fs_hz,
@@ -78,6 +64,27 @@ def record_spectrum(
         whiten=whiten,
     )
     return RecordSpectrum(record, diagnosis, speed, whiten, view)
+
+
+def fault_basis(
+    session: Session, org_id: uuid.UUID, record: Record, diagnosis: Diagnosis | None
+) -> tuple[dict[str, float | None], float | None]:
+    """The fault frequencies to mark and the shaft speed they are at: the diagnosis's (at
+    its refined speed), else the bearing's kinematic ones at the nominal rpm."""
+    if diagnosis is not None:
+        return dict(diagnosis.fault_frequencies_hz), diagnosis.shaft_speed_hz
+    geometry = geometry_for(
+        session, org_id, bearing_id=record.bearing_id, bearing_name=record.bearing_name
+    )
+    speed = record.rpm / 60.0
+    ff = fault_frequencies(geometry, shaft_speed_hz=speed)
+    faults = {
+        "ftf_hz": ff.ftf_hz,
+        "bpfo_hz": ff.bpfo_hz,
+        "bpfi_hz": ff.bpfi_hz,
+        "bsf_hz": ff.bsf_hz,
+    }
+    return dict(faults), speed
 
 
 def _band(
