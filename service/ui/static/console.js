@@ -125,13 +125,19 @@ const BCM = (function () {
           ctx.save();
           ctx.lineWidth = 1.5 * devicePixelRatio;
           ctx.font = `${11 * devicePixelRatio}px system-ui, sans-serif`;
+          // labels on two rows, left out where they would overlap the previous one
+          const lastLabel = [-Infinity, -Infinity], gap = 4 * devicePixelRatio;
           for (const c of cursors) {
             if (c.frequency_hz < lo || c.frequency_hz > hi) continue;
             const x = Math.round(u.valToPos(c.frequency_hz, "x", true));
             ctx.strokeStyle = ctx.fillStyle = FAMILY_COLOURS[c.family];
             ctx.setLineDash(c.sideband ? [3 * devicePixelRatio, 3 * devicePixelRatio] : []);
             ctx.beginPath(); ctx.moveTo(x, top); ctx.lineTo(x, top + height); ctx.stroke();
-            if (!c.sideband) ctx.fillText(c.label, x + 3 * devicePixelRatio, top + 12 * devicePixelRatio);
+            if (c.sideband) continue;
+            const row = lastLabel[0] <= lastLabel[1] ? 0 : 1;
+            if (x <= lastLabel[row]) continue;
+            ctx.fillText(c.label, x + 3 * devicePixelRatio, top + (12 + 13 * row) * devicePixelRatio);
+            lastLabel[row] = x + ctx.measureText(c.label).width + gap;
           }
           ctx.restore();
         }],
@@ -145,7 +151,7 @@ const BCM = (function () {
     const width = Math.max(320, container.clientWidth - 16);
     let plot = null;
     const opts = {
-      title, width, height: 260,
+      title, width, height: 220,
       scales: { x: { time: false } },
       axes: [{ label: xLabel }, { label: yLabel, size: 70 }],
       series: [{ label: xLabel }, { label: yLabel, stroke: "#102a43", width: 1 }],

@@ -62,19 +62,29 @@
     }
   });
 
-  // cursors: families switched on and off with checkboxes, listed in a table
-  const on = new Set(["bpfo", "bpfi", "bsf", "ftf", "shaft"]);
+  // cursors: families switched on and off with checkboxes, listed in a table; first on:
+  // the family of a fault verdict (with its sidebands), else the three defect families
+  const charts = [];
+  const FAULT_FAMILY = { outer: "bpfo", inner: "bpfi", ball: "bsf" };
+  const called = d ? FAULT_FAMILY[d.verdict] : undefined;
+  const on = new Set(called ? [called] : ["bpfo", "bpfi", "bsf"]);
+  let sidebands = called === "bpfi" || called === "bsf";
   const families = document.getElementById("families");
-  for (const f of Object.keys(FAMILY_NAMES)) {
-    const box = el("input", { type: "checkbox", id: `family-${f}`, checked: true });
-    box.addEventListener("change", () => { box.checked ? on.add(f) : on.delete(f); charts.forEach((c) => c.redraw()); });
-    families.append(el("span", {}, box, " ",
-      el("label", { htmlFor: `family-${f}` }, el("span", { class: "swatch", style: null }), FAMILY_NAMES[f])));
-    families.lastChild.querySelector(".swatch").style.background = FAMILY_COLOURS[f];
+  const redraw = () => charts.forEach((c) => c.redraw());
+  function toggle(id, text, checked, onChange, colour) {
+    const box = el("input", { type: "checkbox", id, checked });
+    box.addEventListener("change", () => { onChange(box.checked); redraw(); });
+    const swatch = el("span", { class: "swatch" });
+    if (colour) swatch.style.background = colour;
+    families.append(el("span", {}, box, " ", el("label", { htmlFor: id }, swatch, text)));
   }
+  for (const f of Object.keys(FAMILY_NAMES)) {
+    toggle(`family-${f}`, FAMILY_NAMES[f], on.has(f), (v) => (v ? on.add(f) : on.delete(f)), FAMILY_COLOURS[f]);
+  }
+  toggle("family-sidebands", "sidebands (dashed)", sidebands, (v) => { sidebands = v; }, null);
   document.getElementById("cursor-basis").textContent =
     `At ${num(detail.shaft_speed_hz, 3)} Hz shaft speed (${detail.speed_source}); ` +
-    "dashed: sidebands ± f_r around BPFI and ± FTF around BSF.";
+    "sidebands: ± f_r around BPFI, ± FTF around BSF.";
   const cursorBody = document.querySelector("#cursors tbody");
   for (const c of detail.cursors) {
     cursorBody.append(el("tr", { "data-family": c.family, "data-harmonic": c.harmonic, "data-sideband": c.sideband,
@@ -83,7 +93,7 @@
     el("td", { class: "num hz", text: c.frequency_hz.toFixed(2) }),
     el("td", { class: "num order", text: c.order.toFixed(3) })));
   }
-  const visibleCursors = () => detail.cursors.filter((c) => on.has(c.family));
+  const visibleCursors = () => detail.cursors.filter((c) => on.has(c.family) && (sidebands || !c.sideband));
 
   const evidence = document.querySelector("#evidence tbody");
   for (const e of d ? d.evidence : []) {
@@ -94,7 +104,7 @@
   if (!d || !d.evidence.length) evidence.append(el("tr", {}, el("td", { colSpan: 5, text: "No significant fault family." })));
 
   // charts: one request for the first view of all three, one per zoom
-  const columns = Math.min(2000, Math.max(320, document.getElementById("chart-waveform").clientWidth));
+  const columns = Math.min(2000, Math.max(320, document.getElementById("chart-envelope").clientWidth));
   const first = await api(`/ui/api/records/${recordId}/traces?columns=${columns}`);
   function fetcher(kind) {
     let initial = first[kind];
@@ -109,9 +119,9 @@
   }
   const unit = record.units;
   const specs = [
-    ["waveform", "time (s)", `acceleration (${unit})`, null, "s"],
-    ["spectrum", "frequency (Hz)", `amplitude (${unit})`, visibleCursors, "Hz"],
-    ["envelope", "frequency (Hz)", `squared envelope (${unit}²)`, visibleCursors, "Hz"],
+    ["envelope", "frequency (Hz)", `(${unit})²`, visibleCursors, "Hz"],
+    ["spectrum", "frequency (Hz)", unit, visibleCursors, "Hz"],
+    ["waveform", "time (s)", unit, null, "s"],
   ];
   // the range form under a chart: the keyboard's way to zoom
   function zoomFormFor(kind, xUnit, container) {
@@ -125,7 +135,6 @@
     container.after(form);
     return form;
   }
-  const charts = [];
   for (const [kind, xLabel, yLabel, cursors, xUnit] of specs) {
     const container = document.getElementById(`chart-${kind}`);
     if (kind === "envelope" && !first.envelope) {
