@@ -101,6 +101,7 @@ def login(
 ) -> Response:
     """Sign in with an API key (a form field: never in a URL); a session cookie back."""
     auth.check_same_origin(request)
+    auth.sign_out(session, request)  # a new sign-in never keeps the session before it
     signed_in = auth.sign_in(session, api_key) if api_key else None
     if signed_in is None:
         return RedirectResponse("/ui/login?error=invalid", status_code=status.HTTP_303_SEE_OTHER)

@@ -93,6 +93,22 @@ def test_sign_out_ends_the_session_on_the_server(app, client) -> None:
     assert client.get("/ui/api/session").status_code == 401
 
 
+def test_signing_in_again_ends_the_session_before(app, client) -> None:
+    key = make_key(app)
+    sign_in(client, key)
+    first = client.cookies.get("bcm_console")
+    sign_in(client, key)
+    assert client.cookies.get("bcm_console") != first
+    client.cookies.clear()
+    client.cookies.set("bcm_console", first, path="/ui")
+    assert client.get("/ui/api/session").status_code == 401
+
+
+def test_the_console_root_without_a_slash_leads_to_it(client) -> None:
+    response = client.get("/ui", follow_redirects=False)
+    assert response.status_code in (307, 308) and response.headers["location"].endswith("/ui/")
+
+
 def test_revoking_the_key_ends_its_sessions(app, client) -> None:
     from datetime import UTC, datetime
 

@@ -47,13 +47,14 @@
     status("Uploading and diagnosing…");
     try {
       const record = await api("/ui/api/records", { method: "POST", body });
+      const detail = await api(`/ui/api/records/${record.id}`);
       const d = record.diagnosis;
       const dl = document.getElementById("result-summary");
       dl.replaceChildren(
         el("dt", { text: "Verdict" }), el("dd", { id: "result-verdict" }, verdict(d ? d.verdict : null)),
         el("dt", { text: "Confidence" }), el("dd", { text: d ? pct(d.confidence) : record.diagnosis_status }),
         el("dt", { text: "Size" }), el("dd", { text: size(d) }),
-        el("dt", { text: "Quality" }), el("dd", {}, flags(d && !d.speed_refined ? ["speed_not_confirmed"] : [])));
+        el("dt", { text: "Quality" }), el("dd", {}, flags(detail.quality_flags)));
       document.getElementById("result-link").href = `/ui/records/${record.id}`;
       document.getElementById("result").hidden = false;
       status("Stored and diagnosed.");
