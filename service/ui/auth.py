@@ -22,7 +22,7 @@ from urllib.parse import urlsplit
 from fastapi import Depends, Request, Response
 from sqlalchemy.orm import Session
 
-from service.auth.service import Principal, authenticate
+from service.auth.service import Principal, Role, authenticate
 from service.deps import SessionDep
 from service.errors import Forbidden, Unauthorized
 from service.orm.ui_sessions import UiSession
@@ -100,7 +100,7 @@ def find_session(session: Session, request: Request) -> ConsoleSession | None:
     if found is None:
         return None
     row, key = found
-    role = "write" if key.role == "write" else "read"
+    role: Role = "write" if key.role == "write" else "read"
     return ConsoleSession(
         Principal(org_id=key.organization_id, role=role, key_id=key.id), row.csrf_token
     )

@@ -138,9 +138,11 @@ def _page(browser: Any, live: Live, key: str, **context: Any) -> Any:
 
 
 def expect(locator: Any) -> Any:
-    """Playwright's auto-retrying assertion (imported late: the module loads without it)."""
+    """Playwright's auto-retrying assertion (imported late: the module loads without it),
+    with 30 s to come true, as its actions have: a loaded CI machine answers slowly."""
     from playwright.sync_api import expect as playwright_expect
 
+    playwright_expect.set_options(timeout=30_000)
     return playwright_expect(locator)
 
 
