@@ -8,6 +8,7 @@ from service.orm.bearings import Bearing
 from service.orm.diagnoses import Diagnosis, DiagnosisJob, SignatureLibraryEntry
 from service.orm.organizations import ApiKey, Organization
 from service.orm.records import Record
+from service.orm.ui_sessions import UiSession
 
 __all__ = [
     "ApiKey",
@@ -20,4 +21,5 @@ __all__ = [
     "Point",
     "Record",
     "SignatureLibraryEntry",
+    "UiSession",
 ]
