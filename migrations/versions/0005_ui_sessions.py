@@ -1,7 +1,7 @@
 """Sessions of the web console (``/ui/``).
 
-Revision ID: 0004_ui_sessions
-Revises: 0003
+Revision ID: 0005_ui_sessions
+Revises: 0004_queue_keys
 Create Date: 2026-12-18
 """
 
@@ -10,8 +10,8 @@ from collections.abc import Sequence
 import sqlalchemy as sa
 from alembic import op
 
-revision: str = "0004_ui_sessions"
-down_revision: str | None = "0003"
+revision: str = "0005_ui_sessions"
+down_revision: str | None = "0004_queue_keys"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 
