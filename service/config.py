@@ -82,6 +82,22 @@ class Settings(BaseSettings):
         description="Most points an envelope spectrum answer holds (peak-preserving decimation).",
     )
     max_page_size: int = Field(default=500, ge=1, description="Most items in one listing page.")
+    # webhooks
+    webhook_dispatch: bool = Field(
+        default=True, description="Run the webhook dispatcher in this process."
+    )
+    webhook_poll_s: float = Field(
+        default=1.0, gt=0, description="How often the dispatcher looks for due deliveries, s."
+    )
+    webhook_backoff_s: float = Field(
+        default=5.0, gt=0, description="Wait after a webhook's first failed attempt, s (doubles)."
+    )
+    webhook_backoff_max_s: float = Field(
+        default=3600.0, gt=0, description="Longest wait between two attempts of a webhook, s."
+    )
+    webhook_timeout_s: float = Field(
+        default=10.0, gt=0, description="How long a webhook POST may take, s."
+    )
 
     @property
     def worker_count(self) -> int:

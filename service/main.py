@@ -9,6 +9,7 @@ from typing import Any
 from fastapi import APIRouter, FastAPI
 
 from service import __doc__ as service_doc
+from service.alarms.router import router as alarms_router
 from service.assets.router import router as assets_router
 from service.bearings.router import router as bearings_router
 from service.config import Settings, get_settings
@@ -20,6 +21,8 @@ from service.problems import as_problem_json, problem_responses
 from service.records.router import router as records_router
 from service.simulations.router import router as simulations_router
 from service.spectra.router import router as spectra_router
+from service.webhooks.dispatcher import Dispatcher, RetryPolicy
+from service.webhooks.router import router as webhooks_router
 from service.workers import WorkerPool
 
 API_VERSION = "0.1.0"
@@ -41,6 +44,19 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.worker_pool = (
         WorkerPool(workers=workers, database_url=settings.database_url) if workers else None
     )
+    app.state.webhook_dispatcher = (
+        Dispatcher(
+            app.state.engine,
+            policy=RetryPolicy(
+                base_s=settings.webhook_backoff_s,
+                max_s=settings.webhook_backoff_max_s,
+                timeout_s=settings.webhook_timeout_s,
+            ),
+            poll_s=settings.webhook_poll_s,
+        )
+        if settings.webhook_dispatch
+        else None
+    )
     install_error_handlers(app)
     app.include_router(health_router)
     app.include_router(_v1_router())
@@ -55,9 +71,14 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         # here, in the event loop's thread, before any request thread exists: the
         # workers are forked (see service.workers); blocking the loop is fine at startup
         pool.start()
+    dispatcher: Dispatcher | None = app.state.webhook_dispatcher
+    if dispatcher is not None:
+        dispatcher.start()  # a thread: only once the workers are forked
     try:
         yield
     finally:
+        if dispatcher is not None:
+            dispatcher.stop()
         if pool is not None:
             pool.shutdown()
 
@@ -85,4 +106,6 @@ def _v1_router() -> APIRouter:
     v1.include_router(diagnoses_router)
     v1.include_router(spectra_router)
     v1.include_router(simulations_router)
+    v1.include_router(alarms_router)
+    v1.include_router(webhooks_router)
     return v1

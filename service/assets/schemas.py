@@ -9,6 +9,8 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 Direction = Literal["horizontal", "vertical", "axial", "radial"]
+MachineGroup = Literal[1, 2]
+Support = Literal["rigid", "flexible"]
 
 
 class AssetCreate(BaseModel):
@@ -36,6 +38,13 @@ class PointCreate(BaseModel):
     load_n: float | None = Field(
         default=None, ge=0, le=1e8, description="Default radial load on the bearing, N."
     )
+    machine_group: MachineGroup | None = Field(
+        default=None,
+        description="ISO 20816-3 machine group: 1 (rated power above 300 kW) or 2 (15-300 kW).",
+    )
+    support: Support | None = Field(
+        default=None, description="ISO 20816-3 support class: rigid or flexible."
+    )
 
 
 class PointRead(BaseModel):
@@ -50,6 +59,12 @@ class PointRead(BaseModel):
     )
     direction: Direction = Field(description="Sensor axis.")
     load_n: float | None = Field(description="Default radial load, N (null: unknown).")
+    machine_group: MachineGroup | None = Field(
+        default=None, description="ISO 20816-3 machine group (null: unknown)."
+    )
+    support: Support | None = Field(
+        default=None, description="ISO 20816-3 support class (null: unknown)."
+    )
     created_at: datetime = Field(description="When the point was created (UTC).")
 
 

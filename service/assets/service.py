@@ -23,6 +23,8 @@ def point_read(point: Point) -> PointRead:
         bearing_id=point.bearing_id,
         direction=point.direction,  # type: ignore[arg-type]
         load_n=point.load_n,
+        machine_group=point.machine_group,  # type: ignore[arg-type]
+        support=point.support,  # type: ignore[arg-type]
         created_at=point.created_at,
     )
 
@@ -95,6 +97,8 @@ def create_point(
         bearing_id=bearing.bearing_id,
         direction=payload.direction,
         load_n=payload.load_n,
+        machine_group=payload.machine_group,
+        support=payload.support,
     )
     session.add(point)
     _flush_unique(session, message)

@@ -8,12 +8,22 @@ from __future__ import annotations
 import uuid
 from typing import Annotated
 
-from fastapi import APIRouter, Body, Query, status
+from fastapi import APIRouter, Body, Header, Query, Request, status
+from fastapi.responses import Response
 from pydantic import AwareDatetime
 
 from service.auth.deps import ReadPrincipal, WritePrincipal
 from service.deps import SessionDep, SettingsDep, WorkerPoolDep
 from service.diagnoses import service
+from service.diagnoses.export import (
+    CSV_RESPONSE,
+    DIAGNOSIS_COLUMNS,
+    TREND_COLUMNS,
+    csv_response,
+    diagnosis_row,
+    trend_row,
+    wants_csv,
+)
 from service.diagnoses.repository import DiagnosisFilters
 from service.diagnoses.schemas import (
     DiagnosisPage,
@@ -36,6 +46,9 @@ Cursor = Annotated[
 Since = Annotated[
     AwareDatetime | None,
     Query(description="Only records measured at or after this time (with a time zone)."),
+]
+Accept = Annotated[
+    str | None, Header(description="text/csv for a CSV answer (same filters and page).")
 ]
 Until = Annotated[
     AwareDatetime | None,
@@ -84,8 +97,11 @@ def rerun_diagnosis(
     )
 
 
-@router.get("/diagnoses", response_model=DiagnosisPage, summary="List diagnoses")
+@router.get(
+    "/diagnoses", response_model=DiagnosisPage, summary="List diagnoses", responses=CSV_RESPONSE
+)
 def list_diagnoses(
+    request: Request,
     principal: ReadPrincipal,
     session: SessionDep,
     settings: SettingsDep,
@@ -103,7 +119,8 @@ def list_diagnoses(
     ] = True,
     cursor: Cursor = None,
     limit: Limit = 50,
-) -> DiagnosisPage:
+    accept: Accept = None,
+) -> DiagnosisPage | Response:
     """The organization's diagnoses, newest measurement first, with filters and cursor pages."""
     filters = DiagnosisFilters(
         verdict=verdict,
@@ -115,17 +132,33 @@ def list_diagnoses(
         min_confidence=min_confidence,
         latest_only=latest_only,
     )
-    return service.list_diagnoses(
+    page = service.list_diagnoses(
         session,
         principal.org_id,
         filters,
         cursor=cursor,
         limit=min(limit, settings.max_page_size),
     )
+    if wants_csv(accept):
+        return csv_response(
+            request,
+            page.items,
+            columns=DIAGNOSIS_COLUMNS,
+            row=diagnosis_row,
+            next_cursor=page.next_cursor,
+            filename="diagnoses.csv",
+        )
+    return page
 
 
-@router.get("/points/{point_id}/trend", response_model=TrendRead, summary="Trend of a point")
+@router.get(
+    "/points/{point_id}/trend",
+    response_model=TrendRead,
+    summary="Trend of a point",
+    responses=CSV_RESPONSE,
+)
 def get_point_trend(
+    request: Request,
     point_id: uuid.UUID,
     principal: ReadPrincipal,
     session: SessionDep,
@@ -134,9 +167,10 @@ def get_point_trend(
     until: Until = None,
     cursor: Cursor = None,
     limit: Limit = 500,
-) -> TrendRead:
-    """Fault indicators, verdicts and size of a measurement point over time, oldest first."""
-    return service.point_trend(
+    accept: Accept = None,
+) -> TrendRead | Response:
+    """Fault indicators, levels, verdicts and size of a point over time, oldest first."""
+    trend = service.point_trend(
         session,
         principal.org_id,
         point_id,
@@ -145,3 +179,13 @@ def get_point_trend(
         cursor=cursor,
         limit=min(limit, settings.max_page_size),
     )
+    if wants_csv(accept):
+        return csv_response(
+            request,
+            trend.items,
+            columns=TREND_COLUMNS,
+            row=trend_row,
+            next_cursor=trend.next_cursor,
+            filename=f"trend-{point_id}.csv",
+        )
+    return trend

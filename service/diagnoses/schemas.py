@@ -1,4 +1,4 @@
-"""Request and response bodies of diagnoses and trends (DESIGN.md's Diagnosis JSON)."""
+"""Request and response bodies of diagnoses and trends (docs/contracts.md, Diagnosis JSON)."""
 
 from __future__ import annotations
 
@@ -34,6 +34,25 @@ class DiagnosisParameters(BaseModel):
     rpm: float = Field(description="Nominal shaft speed of the record, rev/min.")
     fs_hz: float = Field(description="Sampling rate of the record, Hz.")
     n_samples: int = Field(description="Samples analysed.")
+
+
+class Indicators(BaseModel):
+    """Overall levels of the record (acceleration about its mean, m/s^2)."""
+
+    rms_m_s2: float = Field(description="RMS acceleration, m/s^2.")
+    peak_m_s2: float = Field(description="Largest absolute acceleration, m/s^2.")
+    crest_factor: float = Field(description="peak_m_s2 / rms_m_s2.")
+    kurtosis: float = Field(description="Fourth standardised moment (3: Gaussian noise).")
+    rms_velocity_mm_s: float = Field(
+        description="RMS velocity 10-1000 Hz, integrated in the frequency domain, mm/s."
+    )
+    envelope_rms_m_s2: float | None = Field(
+        description="RMS of the envelope in the diagnosis band (band_hz), m/s^2."
+    )
+    iso20816_zone: Literal["A", "B", "C", "D"] | None = Field(
+        description="ISO 20816-3 zone for the point's machine_group and support (null: "
+        "unknown class, no point, or below 600 rpm)."
+    )
 
 
 class DiagnosisRead(BaseModel):
@@ -73,6 +92,9 @@ class DiagnosisRead(BaseModel):
     notes: list[str] = Field(default_factory=list, description="Remarks (fallbacks, why no call).")
     algorithm_version: str = Field(description="Version of the diagnosis algorithm.")
     parameters: DiagnosisParameters = Field(description="The inputs of this run.")
+    indicators: Indicators | None = Field(
+        default=None, description="Overall levels of the record (null on older diagnoses)."
+    )
 
 
 class DiagnosisRequest(BaseModel):
@@ -116,6 +138,9 @@ class TrendPoint(BaseModel):
     )
     peak_snr_db: dict[str, float | None] = Field(
         description="Strongest matched line per fault family, dB (None: not significant)."
+    )
+    indicators: Indicators | None = Field(
+        default=None, description="Overall levels of the record (null on older diagnoses)."
     )
 
 

@@ -18,6 +18,7 @@ from model.diagnosis import ALGORITHM_VERSION
 from model.diagnosis import Diagnosis as ModelDiagnosis
 from model.errors import ModelError, ParameterError
 from model.signal.source import BlockSource
+from service.alarms.service import on_new_diagnosis
 from service.assets import repository as assets_repository
 from service.assets.service import get_point
 from service.bearings.service import geometry_for
@@ -29,16 +30,19 @@ from service.diagnoses.schemas import (
     DiagnosisParameters,
     DiagnosisRead,
     EvidenceLineRead,
+    Indicators,
     TrendPoint,
     TrendRead,
 )
 from service.errors import NotFound, Unprocessable
+from service.levels import LEVEL_COLUMNS, blob_levels, zone_for
+from service.orm.assets import Point
 from service.orm.diagnoses import Diagnosis
 from service.orm.records import Record
 from service.records.repository import Position
 from service.records.service import decode_cursor, encode_cursor, get_record
 from service.storage import BlobStore
-from service.workers import DiagnosisTask, WorkerPool
+from service.workers import DiagnosisTask, WorkerPool, run_call
 
 
 @dataclass(frozen=True)
@@ -71,7 +75,12 @@ def run_diagnosis(
         bearing_id=record.bearing_id,
         bearing_name=record.bearing_name,
     )
-    load = _load_of(session, record, load_n)
+    point = (
+        assets_repository.get_point(session, record.organization_id, record.point_id)
+        if record.point_id is not None
+        else None
+    )
+    load = _load_of(record, point, load_n)
     task = DiagnosisTask(
         blob_path=str(BlobStore(settings.blob_dir).path(record.blob_key)),
         fs_hz=record.fs_hz,
@@ -88,6 +97,15 @@ def run_diagnosis(
                 samples = read_samples(settings, record)
             store = SignatureLibraryStore(session, algorithm_version=ALGORITHM_VERSION)
             result = task.run(samples, store)
+        band = result.to_dict()["band_hz"]
+        levels = run_call(
+            pool,
+            blob_levels,
+            task.blob_path,
+            fs_hz=record.fs_hz,
+            units=record.units,
+            band_hz=None if None in band else (band[0], band[1]),
+        )
     except ParameterError as exc:
         raise Unprocessable(f"the record cannot be diagnosed: {exc}") from exc
     except ModelError as exc:
@@ -101,7 +119,16 @@ def run_diagnosis(
         fs_hz=record.fs_hz,
         n_samples=record.n_samples,
     )
-    return repository.add_diagnosis(session, _row(record, result, parameters))
+    row = _row(record, result, parameters)
+    for name in LEVEL_COLUMNS:
+        setattr(row, name, getattr(levels, name))
+    if point is not None:
+        row.iso20816_zone = zone_for(
+            levels, machine_group=point.machine_group, support=point.support, rpm=record.rpm
+        )
+    repository.add_diagnosis(session, row)
+    on_new_diagnosis(session, row, read_diagnosis(row).model_dump(mode="json"))
+    return row
 
 
 def read_samples(settings: Settings, record: Record) -> np.ndarray:
@@ -110,16 +137,14 @@ def read_samples(settings: Settings, record: Record) -> np.ndarray:
     return np.asarray(samples, dtype=np.float64)
 
 
-def _load_of(session: Session, record: Record, load_n: float | None) -> _Load:
+def _load_of(record: Record, point: Point | None, load_n: float | None) -> _Load:
     if load_n is not None:
         return _Load(float(load_n), "request")
     # a load of 0 (allowed on a record) says nothing the engine can use
     if record.load_n:
         return _Load(float(record.load_n), "record")
-    if record.point_id is not None:
-        point = assets_repository.get_point(session, record.organization_id, record.point_id)
-        if point is not None and point.load_n:
-            return _Load(float(point.load_n), "point")
+    if point is not None and point.load_n:
+        return _Load(float(point.load_n), "point")
     return _Load(None, "unknown")
 
 
@@ -189,7 +214,15 @@ def read_diagnosis(row: Diagnosis) -> DiagnosisRead:
         notes=details.get("notes", []),
         algorithm_version=row.algorithm_version,
         parameters=DiagnosisParameters(**row.parameters),
+        indicators=_indicators(row),
     )
+
+
+def _indicators(row: Diagnosis) -> Indicators | None:
+    if row.rms_m_s2 is None:  # a row made before levels were computed
+        return None
+    values = {name: getattr(row, name) for name in LEVEL_COLUMNS}
+    return Indicators(**values, iso20816_zone=row.iso20816_zone)  # type: ignore[arg-type]
 
 
 def latest_diagnosis(session: Session, org_id: uuid.UUID, record_id: uuid.UUID) -> Diagnosis:
@@ -290,4 +323,5 @@ def _trend_point(row: Diagnosis) -> TrendPoint:
         shaft_speed_hz=read.shaft_speed_hz,
         significance=read.significance,
         peak_snr_db=peak,
+        indicators=read.indicators,
     )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import uuid
 from datetime import datetime
 
-from sqlalchemy import Float, ForeignKey, String, Text, UniqueConstraint, Uuid
+from sqlalchemy import Float, ForeignKey, Integer, String, Text, UniqueConstraint, Uuid
 from sqlalchemy.orm import Mapped, mapped_column, relationship
 
 from service.orm.base import Base
@@ -55,6 +55,9 @@ class Point(Base):
     )
     direction: Mapped[str] = mapped_column(String(16))
     load_n: Mapped[float | None] = mapped_column(Float)
+    # the ISO 20816-3 class of the machine: group 1 (> 300 kW) or 2 (15-300 kW), support
+    machine_group: Mapped[int | None] = mapped_column(Integer)
+    support: Mapped[str | None] = mapped_column(String(16))
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
 
     asset: Mapped[Asset] = relationship(back_populates="points")

@@ -57,6 +57,14 @@ class Diagnosis(Base):
     # the inputs: load_n and where it came from, model_matching, bearing, rpm, fs_hz
     parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    # overall levels of the record (model.signal.levels), null on rows made before them
+    rms_m_s2: Mapped[float | None] = mapped_column(Float)
+    peak_m_s2: Mapped[float | None] = mapped_column(Float)
+    crest_factor: Mapped[float | None] = mapped_column(Float)
+    kurtosis: Mapped[float | None] = mapped_column(Float)
+    rms_velocity_mm_s: Mapped[float | None] = mapped_column(Float)
+    envelope_rms_m_s2: Mapped[float | None] = mapped_column(Float)
+    iso20816_zone: Mapped[str | None] = mapped_column(String(1))
 
 
 class SignatureLibraryEntry(Base):

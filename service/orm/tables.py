@@ -6,10 +6,13 @@ from service.orm.assets import Asset, Point
 from service.orm.base import Base
 from service.orm.bearings import Bearing
 from service.orm.diagnoses import Diagnosis, SignatureLibraryEntry
+from service.orm.monitoring import Alarm, AlarmRule, WebhookDelivery, WebhookEndpoint
 from service.orm.organizations import ApiKey, Organization
 from service.orm.records import Record
 
 __all__ = [
+    "Alarm",
+    "AlarmRule",
     "ApiKey",
     "Asset",
     "Base",
@@ -19,4 +22,6 @@ __all__ = [
     "Point",
     "Record",
     "SignatureLibraryEntry",
+    "WebhookDelivery",
+    "WebhookEndpoint",
 ]

@@ -50,18 +50,52 @@ def acme_objects(client, app, auth) -> dict[str, str]:  # type: ignore[no-untype
     )
     assert record.status_code == 201, record.text
     add_diagnosis_row(app, record.json()["id"], "healthy")
+    rule = client.post(
+        f"/v1/points/{point['id']}/alarm-rules",
+        headers=auth,
+        json={"name": "v", "metric": "kurtosis", "alert_at": 4.0},
+    ).json()
+    webhook = client.post("/v1/webhooks", headers=auth, json={"url": "http://127.0.0.1:9/"})
     return {
         "bearing_ref": bearing["id"],
         "asset_id": asset["id"],
         "point_id": point["id"],
         "record_id": record.json()["id"],
+        "rule_id": rule["id"],
+        "alarm_id": _alarm_of(app, rule["id"]),
+        "webhook_id": webhook.json()["id"],
     }
+
+
+def _alarm_of(app, rule_id: str) -> str:  # type: ignore[no-untyped-def]
+    """An alarm of the rule, stored directly (as a diagnosis over its threshold would)."""
+    import uuid
+
+    from service.db import session_scope
+    from service.orm.monitoring import Alarm, AlarmRule
+
+    with session_scope(app.state.engine) as session:
+        rule = session.get(AlarmRule, uuid.UUID(rule_id))
+        assert rule is not None
+        alarm = Alarm(
+            organization_id=rule.organization_id,
+            rule_id=rule.id,
+            point_id=rule.point_id,
+            state="alert",
+            previous_state="normal",
+            metric=rule.metric,
+            value=5.0,
+        )
+        session.add(alarm)
+        session.flush()
+        return str(alarm.id)
 
 
 # bodies for write routes with an id in the path, so that validation passes and the
 # look-up decides; a route not listed is sent an empty JSON object
 _BODIES = {
     "/v1/assets/{asset_id}/points": {"name": "x", "bearing": BEARING, "direction": "axial"},
+    "/v1/points/{point_id}/alarm-rules": {"name": "x", "metric": "kurtosis", "alert_at": 4.0},
 }
 
 

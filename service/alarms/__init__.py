@@ -1,0 +1,1 @@
+"""Alarm rules on measurement points, their state changes and acknowledgement."""

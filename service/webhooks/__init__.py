@@ -1,0 +1,1 @@
+"""Webhooks: endpoints an organization registers, a durable outbox, signed deliveries."""
