@@ -21,6 +21,26 @@ Entries
     J. Sound Vib. 289 (2006) 1066-1090): 16 rolling elements per row, d = 0.331 in,
     D = 2.815 in, contact angle 15.17 deg. Its rolling elements are rollers, so only its
     kinematics are meaningful; the ball contact model does not describe it.
+``NICE (MFPT)``
+    The bearing of the MFPT (Society for Machinery Failure Prevention Technology) fault
+    data sets: 8 rolling elements of 0.235 in on a 1.245 in pitch, contact angle 0, as
+    the data set's description gives them.
+``6203 (Paderborn KAt)``
+    The test bearing of the Paderborn University KAt data centre (Lessmeier, Kimotho,
+    Zimmer, Sextro, PHM Society European Conference 2016): 8 balls of 6.75 mm on a
+    28.55 mm pitch.
+``UER204 LDK (XJTU-SY)``
+    The bearing of the XJTU-SY run-to-failure data set (Wang, Lei, Li, Li, IEEE Trans.
+    Reliab. 69 (2020) 401-412): 8 balls of 7.92 mm on a 34.55 mm pitch.
+
+Not here: the internal geometry (ball count and diameter) of the standard 60xx, 62xx
+and 63xx sizes, which the manufacturers' catalogues do not publish (they give boundary
+dimensions and ratings); and the HIT-SM rig's bearing, whose ball set we found no
+published source for. Such a bearing is given by its ball set (``POST /v1/bearings``,
+``bearing-cm diagnose --balls ...`` or a ``bearings.csv`` row).
+
+Names match exactly, then ignoring case and blanks, then by a unique prefix (``6205`` is
+``6205-2RS JEM SKF``); the API and the CLI resolve them with the same function.
 """
 
 from __future__ import annotations
@@ -76,19 +96,45 @@ _ENTRIES = (
             "(double-row roller bearing: kinematics only)"
         ),
     ),
+    BearingGeometry(
+        name="NICE (MFPT)",
+        n_balls=8,
+        ball_diameter_m=0.235 * _INCH,
+        pitch_diameter_m=1.245 * _INCH,
+        source="MFPT bearing fault data sets, description of the test rig's NICE bearing",
+    ),
+    BearingGeometry(
+        name="6203 (Paderborn KAt)",
+        n_balls=8,
+        ball_diameter_m=6.75 * _MM,
+        pitch_diameter_m=28.55 * _MM,
+        source=(
+            "Paderborn University KAt data centre; Lessmeier et al., PHM Society European "
+            "Conference 2016 (test bearing 6203)"
+        ),
+    ),
+    BearingGeometry(
+        name="UER204 LDK (XJTU-SY)",
+        n_balls=8,
+        ball_diameter_m=7.92 * _MM,
+        pitch_diameter_m=34.55 * _MM,
+        source="XJTU-SY bearing data set; Wang et al., IEEE Trans. Reliab. 69 (2020) 401-412",
+    ),
 )
 
 CATALOGUE: Mapping[str, BearingGeometry] = MappingProxyType({g.name: g for g in _ENTRIES})
 
 
-def get_bearing(name: str) -> BearingGeometry:
+def get_bearing(name: str, *, prefix: bool = True) -> BearingGeometry:
     """Look up a catalogue bearing by its name.
 
     Parameters
     ----------
     name : str
         One of the keys of :data:`CATALOGUE`; matched exactly first, then ignoring case
-        and surrounding blanks.
+        and blanks, then as the unique prefix of one name (ignoring case and blanks).
+    prefix : bool
+        False: no prefix matching (whether ``name`` is itself a catalogue name).
 
     Returns
     -------
@@ -97,14 +143,26 @@ def get_bearing(name: str) -> BearingGeometry:
     Raises
     ------
     ParameterError
-        If ``name`` is not a string or names no catalogue bearing.
+        If ``name`` is not a string, names no catalogue bearing, or is the prefix of
+        several.
     """
     if not isinstance(name, str):
         raise ParameterError(f"name must be a str, got {name!r}")
     if name in CATALOGUE:
         return CATALOGUE[name]
-    wanted = name.strip().casefold()
-    for key, geometry in CATALOGUE.items():
-        if key.casefold() == wanted:
-            return geometry
-    raise ParameterError(f"name {name!r} is not in the catalogue; known: {sorted(CATALOGUE)}")
+    wanted = _squash(name)
+    exact = [g for key, g in CATALOGUE.items() if _squash(key) == wanted]
+    if exact:
+        return exact[0]
+    prefixed = sorted(
+        key for key in CATALOGUE if prefix and wanted and _squash(key).startswith(wanted)
+    )
+    if len(prefixed) == 1:
+        return CATALOGUE[prefixed[0]]
+    if prefixed:
+        raise ParameterError(f"{name!r} matches several bearings ({'; '.join(prefixed)})")
+    raise ParameterError(f"unknown bearing {name!r}; known: {'; '.join(sorted(CATALOGUE))}")
+
+
+def _squash(name: str) -> str:
+    return "".join(name.split()).casefold()

@@ -42,9 +42,9 @@ def geometry_of(row: Bearing) -> BearingGeometry:
     )
 
 
-def _catalogue_name(ref: str) -> str | None:
+def _catalogue_name(ref: str, *, prefix: bool = True) -> str | None:
     try:
-        return get_bearing(ref).name
+        return get_bearing(ref, prefix=prefix).name
     except ParameterError:
         return None
 
@@ -77,9 +77,14 @@ def resolve_bearing(session: Session, org_id: uuid.UUID, ref: str) -> ResolvedBe
     """Like :func:`find_bearing`, but an unknown bearing is a 422 that lists the choices."""
     found = find_bearing(session, org_id, ref)
     if found is None:
+        reason = f"unknown bearing {ref!r}"
+        try:
+            get_bearing(ref)
+        except ParameterError as exc:  # unknown, or the prefix of several names
+            reason = str(exc)
         raise Unprocessable(
-            f"unknown bearing {ref!r}: give a catalogue name ({sorted(CATALOGUE)}) "
-            "or the name or id of one of your bearings (GET /v1/bearings)"
+            f"{reason}: give a catalogue name (a unique prefix will do) or the name or id "
+            "of one of your bearings (GET /v1/bearings)"
         )
     return found
 
@@ -142,7 +147,7 @@ def get_bearing_read(session: Session, org_id: uuid.UUID, ref: str) -> BearingRe
 def create_bearing(session: Session, org_id: uuid.UUID, payload: BearingCreate) -> BearingRead:
     """Define an organization bearing; its geometry is checked by the model."""
     name = payload.name.strip()
-    if _catalogue_name(name) is not None:
+    if _catalogue_name(name, prefix=False) is not None:
         raise Conflict(f"{name!r} is a built-in catalogue bearing; choose another name")
     if repository.get_bearing_by_name(session, org_id, name) is not None:
         raise Conflict(f"your organization already has a bearing named {name!r}")

@@ -36,30 +36,16 @@ def finite_float(text: str) -> float:
     return value
 
 
-def _squash(name: str) -> str:
-    return "".join(name.split()).casefold()
-
-
 def bearing_geometry(name: str) -> BearingGeometry:
-    """argparse type: a catalogue bearing, matched ignoring case and white space.
+    """argparse type: a catalogue bearing, resolved as the API resolves it
+    (``model.bearing.get_bearing``: case and blanks ignored, a unique prefix will do)."""
+    from model.bearing import get_bearing
+    from model.errors import ParameterError
 
-    A unique prefix also matches (``6205`` is ``6205-2RS JEM SKF``).
-    """
-    from model.bearing import CATALOGUE
-
-    wanted = _squash(name)
-    exact = [g for key, g in CATALOGUE.items() if _squash(key) == wanted]
-    if exact:
-        return exact[0]
-    prefixed = [key for key in CATALOGUE if wanted and _squash(key).startswith(wanted)]
-    if len(prefixed) == 1:
-        return CATALOGUE[prefixed[0]]
-    known = "; ".join(sorted(CATALOGUE))
-    if len(prefixed) > 1:
-        raise argparse.ArgumentTypeError(
-            f"{name!r} matches several bearings ({'; '.join(sorted(prefixed))})"
-        )
-    raise argparse.ArgumentTypeError(f"unknown bearing {name!r}; known: {known}")
+    try:
+        return get_bearing(name)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def fail(command: str, message: str) -> int:

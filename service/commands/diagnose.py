@@ -11,9 +11,12 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from service.commands._common import bearing_geometry, fail, positive_float
+from service.commands._common import bearing_geometry, fail, finite_float, positive_float
+
+if TYPE_CHECKING:
+    from model.bearing import BearingGeometry
 
 _COMMAND = "diagnose"
 # Tolerated mismatch between --fs-hz and the file's own rate before a warning.
@@ -68,6 +71,55 @@ def _human(result: dict[str, Any], path: Path, fs_hz: float, n_samples: int) -> 
     return "\n".join(lines)
 
 
+_BALL_SET = ("balls", "ball_diameter_mm", "pitch_diameter_mm")
+
+
+def _geometry(args: argparse.Namespace) -> BearingGeometry:
+    """The bearing: a ball set given on the command line, a row of --bearings FILE.csv
+    (the row named by --bearing, or its only row), or a catalogue name."""
+    import math
+
+    from model.bearing import BearingGeometry
+    from service.evaluation.dataset import DatasetError, read_bearings
+
+    given = [f"--{name.replace('_', '-')}" for name in _BALL_SET if getattr(args, name) is not None]
+    if given or args.contact_angle_deg is not None:
+        if args.bearing is not None or args.bearings is not None:
+            raise ValueError("give the ball set or --bearing/--bearings, not both")
+        missing = [f"--{n.replace('_', '-')}" for n in _BALL_SET if getattr(args, n) is None]
+        if missing:
+            raise ValueError(f"a ball set needs {', '.join(missing)} too")
+        return BearingGeometry(
+            name=f"{args.balls} x {args.ball_diameter_mm:g} mm on {args.pitch_diameter_mm:g} mm",
+            n_balls=args.balls,
+            ball_diameter_m=args.ball_diameter_mm * 1e-3,
+            pitch_diameter_m=args.pitch_diameter_mm * 1e-3,
+            contact_angle_rad=math.radians(args.contact_angle_deg or 0.0),
+            source="command line",
+        )
+    if args.bearings is not None:
+        path = Path(args.bearings)
+        if not path.is_file():
+            raise ValueError(f"no such file: {path}")
+        try:
+            rows = read_bearings(path)
+        except DatasetError as exc:
+            raise ValueError(str(exc)) from exc
+        if args.bearing is None:
+            if len(rows) != 1:
+                raise ValueError(f"{path} has {len(rows)} rows: name one with --bearing")
+            return next(iter(rows.values()))
+        if args.bearing in rows:
+            return rows[args.bearing]
+        raise ValueError(f"{path} has no row {args.bearing!r} (rows: {', '.join(sorted(rows))})")
+    if args.bearing is None:
+        raise ValueError("name the bearing: --bearing NAME, --bearings FILE.csv or --balls ...")
+    try:
+        return bearing_geometry(args.bearing)
+    except argparse.ArgumentTypeError as exc:
+        raise ValueError(str(exc)) from None
+
+
 def _run(args: argparse.Namespace) -> int:
     from model.errors import ParameterError
     from service.readers import ReaderError, decode_samples
@@ -78,6 +130,10 @@ def _run(args: argparse.Namespace) -> int:
         print(f"bearing-cm {_COMMAND}: the diagnosis engine is not available", file=sys.stderr)
         return 1
 
+    try:
+        geometry = _geometry(args)
+    except (ParameterError, ValueError) as exc:
+        return fail(_COMMAND, str(exc))
     path = Path(args.file)
     if not path.is_file():
         return fail(_COMMAND, f"no such file: {path}")
@@ -88,7 +144,7 @@ def _run(args: argparse.Namespace) -> int:
         result = diagnose(
             record.samples,
             fs_hz=fs_hz,
-            geometry=args.bearing,
+            geometry=geometry,
             rpm=rpm,
             load_n=args.load_n,
             model_matching=not args.no_model_matching,
@@ -111,9 +167,25 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("file", metavar="FILE", help="the record (format from its extension)")
     parser.add_argument(
-        "--bearing", required=True, type=bearing_geometry, metavar="NAME",
-        help="catalogue bearing (case and spaces ignored; a unique prefix will do)",
+        "--bearing", metavar="NAME",
+        help="catalogue bearing (case and spaces ignored; a unique prefix will do), or the "
+        "row of --bearings",
     )  # fmt: skip
+    parser.add_argument(
+        "--bearings", metavar="FILE.csv",
+        help="geometries (bearing_model, balls, ball_diameter_mm, pitch_diameter_mm, "
+        "contact_angle_deg), as a dataset's bearings.csv",
+    )  # fmt: skip
+    parser.add_argument("--balls", type=int, metavar="N", help="number of balls (a ball set)")
+    parser.add_argument(
+        "--ball-diameter-mm", type=positive_float, metavar="D", help="ball diameter, mm"
+    )
+    parser.add_argument(
+        "--pitch-diameter-mm", type=positive_float, metavar="P", help="pitch diameter, mm"
+    )
+    parser.add_argument(
+        "--contact-angle-deg", type=finite_float, metavar="A", help="contact angle, deg (default 0)"
+    )
     parser.add_argument(
         "--rpm", type=positive_float, help="nominal shaft speed, rev/min (default: the file's)"
     )

@@ -110,3 +110,32 @@ def test_rejects_a_geometry_too_small_to_give_finite_fault_orders(client, auth) 
     response = client.post("/v1/bearings", headers=auth, json={**OWN, "ball_diameter_mm": 2.2e-311})
     assert response.status_code == 422
     assert "ball_diameter_mm" in response.json()["detail"]
+
+
+def test_resolves_names_as_the_cli_does_a_unique_prefix_and_not_an_ambiguous_one(
+    client, auth
+) -> None:
+    assert client.get("/v1/bearings/6205", headers=auth).json()["name"] == CWRU_DE
+    asset = client.post("/v1/assets", json={"name": "m"}, headers=auth).json()
+    point = client.post(
+        f"/v1/assets/{asset['id']}/points",
+        json={"name": "DE", "bearing": "6205", "direction": "radial"},
+        headers=auth,
+    )
+    assert point.status_code == 201, point.text
+    assert point.json()["bearing"] == CWRU_DE
+    ambiguous = client.post(
+        f"/v1/assets/{asset['id']}/points",
+        json={"name": "FE", "bearing": "6203", "direction": "radial"},
+        headers=auth,
+    )
+    assert ambiguous.status_code == 422
+    assert "matches several bearings" in ambiguous.json()["detail"]
+
+
+def test_rig_bearings_are_listed_with_their_sources(client, auth) -> None:
+    items = {b["name"]: b for b in client.get("/v1/bearings", headers=auth).json()["items"]}
+    for name in ("NICE (MFPT)", "6203 (Paderborn KAt)", "UER204 LDK (XJTU-SY)", "ZA-2115 Rexnord"):
+        assert items[name]["source"]
+    # MFPT: BPFO 81.125 Hz at 25 Hz
+    assert items["NICE (MFPT)"]["fault_orders"]["bpfo"] * 25 == pytest.approx(81.125, rel=1e-3)

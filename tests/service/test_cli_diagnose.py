@@ -149,10 +149,8 @@ def test_missing_file_and_unknown_bearing(
 ) -> None:
     code, _, err = run(capsys, "diagnose", str(tmp_path / "none.npz"), "--bearing", BEARING)
     assert code == 2 and "no such file" in err
-    with pytest.raises(SystemExit) as info:
-        main(["diagnose", str(tmp_path / "none.npz"), "--bearing", "nope"])
-    assert info.value.code == 2
-    assert "unknown bearing 'nope'" in capsys.readouterr().err
+    code, _, err = run(capsys, "diagnose", str(tmp_path / "none.npz"), "--bearing", "nope")
+    assert code == 2 and "unknown bearing 'nope'" in err
 
 
 def test_a_record_too_short_for_the_engine_exits_2(
@@ -208,3 +206,61 @@ def test_cwru_records_get_their_label(
 ) -> None:
     result = diagnose_json(capsys, cwru_dir / name)
     assert result["verdict"] == label
+
+
+def test_a_ball_set_or_a_bearings_csv_row_gives_the_catalogue_answer(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, outer_record: np.ndarray
+) -> None:
+    path = tmp_path / "rec.npz"
+    np.savez(path, signal=outer_record, fs=FS_HZ, rpm=RPM)
+    reference = diagnose_json(capsys, path)
+    ball_set = ["--balls", "9", "--ball-diameter-mm", "7.94", "--pitch-diameter-mm", "39.0398"]
+    code, out, err = run(capsys, "diagnose", str(path), *ball_set, "--no-model-matching", "--json")
+    assert code == 0, err
+    by_ball_set = json.loads(out)
+    assert by_ball_set["verdict"] == "outer"
+    assert by_ball_set["fault_frequencies_hz"] == reference["fault_frequencies_hz"]
+    csv_path = tmp_path / "bearings.csv"
+    csv_path.write_text(
+        "bearing_model,balls,ball_diameter_mm,pitch_diameter_mm,contact_angle_deg\n"
+        "pump DE,9,7.94,39.0398,0\n"
+    )
+    code, out, err = run(
+        capsys, "diagnose", str(path), "--bearings", str(csv_path), "--no-model-matching",
+        "--json",
+    )  # fmt: skip
+    assert code == 0, err
+    assert json.loads(out)["fault_frequencies_hz"] == reference["fault_frequencies_hz"]
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--balls", "9"], "a ball set needs --ball-diameter-mm, --pitch-diameter-mm too"),
+        (
+            [
+                "--balls",
+                "9",
+                "--ball-diameter-mm",
+                "7",
+                "--pitch-diameter-mm",
+                "39",
+                "--bearing",
+                "6205",
+            ],
+            "not both",
+        ),
+        (["--balls", "2", "--ball-diameter-mm", "7", "--pitch-diameter-mm", "39"], "n_balls"),
+        (["--bearings", "missing.csv"], "no such file"),
+        ([], "name the bearing"),
+        (["--bearing", "6203"], "matches several bearings"),
+    ],
+)
+def test_bad_geometry_arguments_exit_2(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, outer_record, extra, message
+) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / "rec.npz"
+    np.savez(path, signal=outer_record, fs=FS_HZ, rpm=RPM)
+    code, _, err = run(capsys, "diagnose", str(path), *extra, "--no-model-matching")
+    assert code == 2
+    assert message in err

@@ -70,7 +70,15 @@ def test_raceway_radii_straddle_the_pitch_circle() -> None:
 
 
 def test_catalogue_has_the_required_bearings_each_with_a_source() -> None:
-    for name in ("6305 (Patil 2010)", "6205-2RS JEM SKF", "6203-2RS JEM SKF"):
+    for name in (
+        "6305 (Patil 2010)",
+        "6205-2RS JEM SKF",
+        "6203-2RS JEM SKF",
+        "ZA-2115 Rexnord",
+        "NICE (MFPT)",
+        "6203 (Paderborn KAt)",
+        "UER204 LDK (XJTU-SY)",
+    ):
         assert name in CATALOGUE
     assert all(entry.source for entry in CATALOGUE.values())
 
@@ -98,8 +106,46 @@ def test_get_bearing_ignores_case_and_blanks() -> None:
 
 @pytest.mark.parametrize("name", ["6206", "", 6205])
 def test_get_bearing_rejects_unknown_names(name: object) -> None:
-    with pytest.raises(ParameterError, match="name"):
+    with pytest.raises(ParameterError, match=r"unknown bearing|name"):
         get_bearing(name)  # type: ignore[arg-type]
+
+
+def test_get_bearing_takes_a_unique_prefix_and_names_an_ambiguous_one() -> None:
+    assert get_bearing("6205") is CATALOGUE["6205-2RS JEM SKF"]
+    assert get_bearing("uer204") is CATALOGUE["UER204 LDK (XJTU-SY)"]
+    with pytest.raises(ParameterError, match=r"'6203' matches several bearings \(6203 \("):
+        get_bearing("6203")
+    with pytest.raises(ParameterError, match="unknown bearing '6205'"):
+        get_bearing("6205", prefix=False)
+
+
+@pytest.mark.parametrize(
+    ("name", "shaft_hz", "published_hz"),
+    [
+        # MFPT data set description: BPFO 81.125 Hz, BPFI 118.875 Hz at 25 Hz
+        ("NICE (MFPT)", 25.0, {"bpfo": 81.125, "bpfi": 118.875}),
+        # CWRU bearing-information page, orders of the shaft speed (its "ball spin" column
+        # is twice our BSF, the rate at which a ball defect strikes both races)
+        (
+            "6205-2RS JEM SKF",
+            1.0,
+            {"bpfo": 3.5848, "bpfi": 5.4152, "ftf": 0.39828, "bsf": 4.7135 / 2},
+        ),
+        (
+            "6203-2RS JEM SKF",
+            1.0,
+            {"bpfo": 3.0530, "bpfi": 4.9469, "ftf": 0.38162, "bsf": 3.9874 / 2},
+        ),
+    ],
+)
+def test_catalogue_fault_frequencies_match_the_published_values(
+    name: str, shaft_hz: float, published_hz: dict[str, float]
+) -> None:
+    from model.bearing import fault_frequencies
+
+    frequencies = fault_frequencies(get_bearing(name), shaft_speed_hz=shaft_hz)
+    for key, value in published_hz.items():
+        assert getattr(frequencies, f"{key}_hz") == pytest.approx(value, rel=2e-3), key
 
 
 def test_replace_revalidates() -> None:
