@@ -15,6 +15,7 @@ from service.bearings.router import router as bearings_router
 from service.config import Settings, get_settings
 from service.db import make_engine
 from service.diagnoses.router import router as diagnoses_router
+from service.docs_ui import install_docs
 from service.errors import install_error_handlers
 from service.health.router import router as health_router
 from service.problems import as_problem_json, problem_responses
@@ -37,6 +38,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         description=(service_doc or "").strip()
         + "\n\nCondition monitoring of rolling-element bearings.",
         lifespan=_lifespan,
+        docs_url=None,  # served by install_docs, without a CDN
+        redoc_url=None,  # ReDoc would load from a CDN: left out
     )
     app.state.settings = settings
     app.state.engine = make_engine(settings.database_url)
@@ -58,6 +61,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         else None
     )
     install_error_handlers(app)
+    install_docs(app)
     app.include_router(health_router)
     app.include_router(_v1_router())
     _document_problems(app)

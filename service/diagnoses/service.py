@@ -35,7 +35,7 @@ from service.diagnoses.schemas import (
     TrendRead,
 )
 from service.errors import NotFound, Unprocessable
-from service.levels import LEVEL_COLUMNS, blob_levels, zone_for
+from service.levels import LEVEL_COLUMNS, blob_levels, blob_speed_hint, zone_for
 from service.orm.assets import Point
 from service.orm.diagnoses import Diagnosis
 from service.orm.records import Record
@@ -97,7 +97,12 @@ def run_diagnosis(
                 samples = read_samples(settings, record)
             store = SignatureLibraryStore(session, algorithm_version=ALGORITHM_VERSION)
             result = task.run(samples, store)
-        band = result.to_dict()["band_hz"]
+        band = result.to_dict()["band_hz"]  # NaN edges come out as None
+        hint = (
+            None
+            if result.speed_refined
+            else run_call(pool, blob_speed_hint, task.blob_path, fs_hz=record.fs_hz, rpm=record.rpm)
+        )
         levels = run_call(
             pool,
             blob_levels,
@@ -120,6 +125,8 @@ def run_diagnosis(
         n_samples=record.n_samples,
     )
     row = _row(record, result, parameters)
+    if hint is not None:
+        row.details = {**row.details, "notes": [*row.details["notes"], hint]}
     for name in LEVEL_COLUMNS:
         setattr(row, name, getattr(levels, name))
     if point is not None:
