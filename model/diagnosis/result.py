@@ -36,7 +36,7 @@ class EvidenceLine:
 
 @dataclass(frozen=True)
 class Diagnosis:
-    """Outcome of ``diagnose`` for one record (fields of DESIGN.md's Diagnosis JSON).
+    """Outcome of ``diagnose`` for one record (the Diagnosis JSON of docs/contracts.md).
 
     Attributes
     ----------

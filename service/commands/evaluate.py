@@ -1,4 +1,4 @@
-"""``bearing-cm evaluate DIR``: score a labelled dataset directory (see DESIGN.md).
+"""``bearing-cm evaluate DIR``: score a labelled dataset directory (see docs/contracts.md).
 
 Exit status: 0 when every manifest row was scored, 1 when some rows or records could
 not be (they are listed on stderr and in the JSON's ``errors``), 2 when the dataset
@@ -32,6 +32,8 @@ def _evaluate(args: argparse.Namespace) -> int:
             api_key=args.api_key,
             model_matching=not args.no_model_matching,
             limit=args.limit,
+            sample=args.sample,
+            seed=args.seed,
             concurrency=args.concurrency,
             progress=True,
         )
@@ -132,7 +134,15 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("--json", action="store_true", help="Evaluation JSON on stdout")
     parser.add_argument("--report", metavar="FILE.md", help="Markdown report (+ PNG figures)")
-    parser.add_argument("--limit", type=_positive_int, metavar="N", help="first N rows only")
+    subset = parser.add_mutually_exclusive_group()
+    subset.add_argument("--limit", type=_positive_int, metavar="N", help="first N rows only")
+    subset.add_argument(
+        "--sample", type=_positive_int, metavar="N",
+        help="N records drawn at random, stratified by label (each label keeps its share)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--seed", type=int, default=0, metavar="S", help="seed of --sample (default 0)"
+    )
     parser.set_defaults(func=_evaluate)
 
 

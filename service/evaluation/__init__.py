@@ -14,7 +14,7 @@ client
     Over HTTP against a running bearing-cm API (bounded concurrency, retries with
     exponential backoff, an Idempotency-Key per record from its content hash).
 metrics
-    ``Evaluation`` (the Evaluation JSON of DESIGN.md) and the scores it holds.
+    ``Evaluation`` (the Evaluation JSON of docs/contracts.md) and the scores it holds.
 report
     The Markdown report and its PNG figures.
 api

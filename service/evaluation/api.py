@@ -12,6 +12,7 @@ from service.evaluation.executors import run_in_pool, run_in_process, run_on_das
 from service.evaluation.metrics import Evaluation, build_evaluation
 from service.evaluation.progress import Progress
 from service.evaluation.runner import RecordResult, RecordTask
+from service.evaluation.sampling import stratified_sample
 
 
 def evaluate_dataset(
@@ -23,6 +24,8 @@ def evaluate_dataset(
     api_key: str | None = None,
     model_matching: bool = True,
     limit: int | None = None,
+    sample: int | None = None,
+    seed: int = 0,
     concurrency: int = 4,
     progress: bool | TextIO = False,
 ) -> Evaluation:
@@ -45,6 +48,9 @@ def evaluate_dataset(
         False for the ablation: the verdict from spectral evidence alone.
     limit
         Only the first ``limit`` manifest rows.
+    sample, seed
+        Only ``sample`` records, stratified by label (each label keeps its share),
+        drawn with ``seed``.
     concurrency
         Requests in flight at once in server mode.
     progress
@@ -61,13 +67,19 @@ def evaluate_dataset(
     if server is not None and not api_key:
         raise ValueError("server mode needs an api_key (bearing-cm keys create --role write)")
     start = time.perf_counter()
+    if limit is not None and sample is not None:
+        raise ValueError("choose one of limit and sample")
     dataset = read_dataset(path, limit=limit)
+    records = dataset.records
+    if sample is not None:
+        records = stratified_sample(records, sample, seed=seed)
     tasks = [
         RecordTask(index=i, spec=spec, model_matching=model_matching)
-        for i, spec in enumerate(dataset.records)
+        for i, spec in enumerate(records)
     ]
     run: dict[str, Any] = {
         "dataset": str(Path(path)),
+        **({"sample": sample, "seed": seed} if sample is not None else {}),
         "model_matching": model_matching,
         "executor": _executor_name(workers, dask, server),
         "bearings_csv": sorted(dataset.geometries),

@@ -1,6 +1,6 @@
 """Reading a dataset directory: ``manifest.csv``, optional ``bearings.csv``, the records.
 
-The format is the one of DESIGN.md. Every manifest row becomes either a ``RecordSpec``
+The format is the one of docs/contracts.md. Every manifest row becomes either a ``RecordSpec``
 (ready to evaluate) or a ``RowProblem`` that names the row and says what is wrong with it;
 one bad row never stops the others. Only a manifest that cannot be read at all (no file,
 no header, a required column absent from the header) raises ``DatasetError``.

@@ -1,6 +1,6 @@
 """The scores of a run: confusion matrix, accuracy, recall, false alarms, sizing.
 
-Definitions (DESIGN.md, Evaluation JSON):
+Definitions (docs/contracts.md, Evaluation JSON):
 
 * ``confusion[true][predicted]``: counts; every true label gets all five verdicts.
 * ``accuracy_race_healthy``: share of records labelled healthy, outer or inner whose
@@ -77,7 +77,7 @@ class Evaluation:
         if include_records:
             out["records"] = [r.to_dict() for r in self.records if r.ok]
         out["elapsed_s"] = self.elapsed_s
-        # Extras, beside the DESIGN.md fields.
+        # Extras, beside the contract's fields.
         out["n_errors"] = len(self.errors)
         out["errors"] = list(self.errors)
         out["run"] = dict(self.run)

@@ -27,7 +27,7 @@ CONTENT_TYPES = {
     ".mat": "application/x-matlab-data",
 }
 
-# Diagnosis fields kept beside the DESIGN.md record fields (the report shows them).
+# Diagnosis fields kept beside the contract's record fields (the report shows them).
 DIAGNOSIS_EXTRAS = (
     "shaft_speed_hz",
     "band_hz",
@@ -84,7 +84,7 @@ class RecordResult:
         return None if value is None else float(value)
 
     def to_dict(self) -> dict[str, Any]:
-        """DESIGN.md's record object, then the extras beside it."""
+        """The contract's record object, then the extras beside it."""
         out: dict[str, Any] = {
             "file": self.file,
             "label": self.label,
