@@ -47,6 +47,7 @@ def post_velocity(
     *,
     hour: float = 0.0,
     units: str = "m/s^2",
+    check_diagnosis: bool = True,
 ) -> dict[str, Any]:
     """POST a velocity_record at ``point_id``, measured ``hour`` hours after T0."""
     response = client.post(
@@ -63,5 +64,6 @@ def post_velocity(
     )
     assert response.status_code == 201, response.text
     body: dict[str, Any] = response.json()
-    assert body["diagnosis_status"] == "done", body
+    if check_diagnosis:
+        assert body["diagnosis_status"] == "done", body
     return body

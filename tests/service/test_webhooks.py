@@ -169,3 +169,32 @@ def test_webhook_urls_are_checked(client, auth) -> None:
     for url in ("ftp://example.com/x", "not a url", ""):
         response = client.post("/v1/webhooks", json={"url": url}, headers=auth)
         assert response.status_code == 422, url
+
+
+def test_a_fault_diagnosis_is_queued_for_every_endpoint_and_a_healthy_one_is_not(
+    client, app, auth
+) -> None:
+    import uuid
+
+    from service.alarms.service import on_new_diagnosis
+    from service.orm.diagnoses import Diagnosis
+    from service.orm.records import Record
+    from tests.service.conftest import add_diagnosis_row
+
+    app.state.settings = app.state.settings.model_copy(update={"diagnose_on_ingest": False})
+    for port in (9, 10):  # two endpoints, nobody listening: the rows stay queued
+        client.post("/v1/webhooks", json={"url": f"http://127.0.0.1:{port}/"}, headers=auth)
+    point_id = make_iso_point(client, auth)
+    record_id = post_velocity(client, auth, point_id, 1.0, check_diagnosis=False)["id"]
+    add_diagnosis_row(app, record_id, "outer")
+    add_diagnosis_row(app, record_id, "healthy")
+    with session_scope(app.state.engine) as session:
+        record = session.get(Record, uuid.UUID(record_id))
+        rows = session.scalars(select(Diagnosis).where(Diagnosis.record_id == record.id))
+        for row in rows:
+            on_new_diagnosis(session, row, {"id": str(row.id), "verdict": row.verdict})
+    deliveries = _deliveries(app.state.engine)
+    assert len(deliveries) == 2  # the outer one, to each endpoint; none for healthy
+    assert {d.event_type for d in deliveries} == {"diagnosis.fault"}
+    assert len({d.event_id for d in deliveries}) == 1  # one event, one id for both
+    assert deliveries[0].payload["data"]["verdict"] == "outer"
