@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import uuid
 from datetime import datetime
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -20,7 +20,7 @@ Metric = Literal[
     "fault_confidence",
     "size_growth_mm",
 ]
-Threshold = float | Literal["A", "B", "C", "D"]
+Threshold = Annotated[float, Field(allow_inf_nan=False)] | Literal["A", "B", "C", "D"]
 
 
 class AlarmRuleCreate(BaseModel):

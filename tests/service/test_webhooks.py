@@ -166,7 +166,7 @@ def test_signature_is_hmac_sha256_of_timestamp_and_body() -> None:
 
 
 def test_webhook_urls_are_checked(client, auth) -> None:
-    for url in ("ftp://example.com/x", "not a url", ""):
+    for url in ("ftp://example.com/x", "not a url", "", "http://127.0.0.1/" + "a" * 2000):
         response = client.post("/v1/webhooks", json={"url": url}, headers=auth)
         assert response.status_code == 422, url
 
