@@ -35,20 +35,6 @@ def list_webhooks(principal: ReadPrincipal, session: SessionDep) -> WebhookList:
     return WebhookList(items=service.list_webhooks(session, principal.org_id))
 
 
-@router.delete(
-    "/{webhook_id}",
-    status_code=status.HTTP_204_NO_CONTENT,
-    response_class=Response,
-    summary="Delete a webhook",
-)
-def delete_webhook(
-    webhook_id: uuid.UUID, principal: WritePrincipal, session: SessionDep
-) -> Response:
-    """Stop sending events to this endpoint (its pending deliveries are dropped)."""
-    service.delete_webhook(session, principal.org_id, webhook_id)
-    return Response(status_code=status.HTTP_204_NO_CONTENT)
-
-
 @router.get(
     "/{webhook_id}/deliveries", response_model=DeliveryList, summary="Deliveries of a webhook"
 )
@@ -64,3 +50,17 @@ def list_deliveries(
         session, principal.org_id, webhook_id, limit=min(limit, settings.max_page_size)
     )
     return DeliveryList(items=items)
+
+
+@router.delete(
+    "/{webhook_id}",
+    status_code=status.HTTP_204_NO_CONTENT,
+    response_class=Response,
+    summary="Delete a webhook",
+)
+def delete_webhook(
+    webhook_id: uuid.UUID, principal: WritePrincipal, session: SessionDep
+) -> Response:
+    """Stop sending events to this endpoint (its pending deliveries are dropped)."""
+    service.delete_webhook(session, principal.org_id, webhook_id)
+    return Response(status_code=status.HTTP_204_NO_CONTENT)

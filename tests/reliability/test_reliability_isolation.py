@@ -58,6 +58,16 @@ def owned(live_server: LiveServer, write_key: str, openapi: dict[str, Any]) -> d
             json={"name": "DE", "bearing": BEARING, "direction": "radial"},
         )
         assert point.status_code == 201, point.text
+        rules = [
+            c.post(
+                f"/v1/points/{point.json()['id']}/alarm-rules",
+                json={"name": name, "metric": "kurtosis", "alert_at": alert_at},
+            )
+            for name, alert_at in (("always", 0.0), ("never", 1e6))
+        ]
+        assert all(rule.status_code == 201 for rule in rules), [r.text for r in rules]
+        webhook = c.post("/v1/webhooks", json={"url": "http://127.0.0.1:9/"})
+        assert webhook.status_code == 201, webhook.text
         record = c.post(
             "/v1/records",
             params={"point_id": point.json()["id"], "fs_hz": 12000, "rpm": 1797},
@@ -65,7 +75,14 @@ def owned(live_server: LiveServer, write_key: str, openapi: dict[str, Any]) -> d
             headers={"Content-Type": "application/octet-stream"},
         )
         assert record.status_code == 201, record.text
+        # the record's diagnosis raised the "always" rule: its alarm
+        alarms = c.get("/v1/alarms", params={"rule_id": rules[0].json()["id"]}).json()["items"]
+        assert len(alarms) == 1, alarms
     return {
+        # the routes' rule is the other one: deleting it leaves the alarm to acknowledge
+        "rule_id": rules[1].json()["id"],
+        "alarm_id": alarms[0]["id"],
+        "webhook_id": webhook.json()["id"],
         "bearing_ref": bearing.json()["id"],
         "bearing_id": bearing.json()["id"],
         "asset_id": asset.json()["id"],
@@ -90,6 +107,11 @@ _BODIES: dict[tuple[str, str], Any] = {
         "direction": "axial",
     },
     ("post", "/v1/records/{record_id}/diagnoses"): {"model_matching": False},
+    ("post", "/v1/points/{point_id}/alarm-rules"): {
+        "name": "isolation probe",
+        "metric": "kurtosis",
+        "alert_at": 1.0,
+    },
 }
 
 
