@@ -9,6 +9,7 @@ from typing import Any
 from fastapi import APIRouter, FastAPI
 
 from service import __doc__ as service_doc
+from service.alarms.router import router as alarms_router
 from service.assets.router import router as assets_router
 from service.auth.router import router as keys_router
 from service.bearings.router import router as bearings_router
@@ -16,6 +17,7 @@ from service.config import Settings, get_settings
 from service.db import make_engine
 from service.diagnoses.queue import DiagnosisQueue
 from service.diagnoses.router import router as diagnoses_router
+from service.docs_ui import install_docs
 from service.errors import install_error_handlers
 from service.health.router import router as health_router
 from service.problems import as_problem_json, problem_responses
@@ -23,6 +25,8 @@ from service.records.router import router as records_router
 from service.simulations.router import router as simulations_router
 from service.spectra.router import router as spectra_router
 from service.ui.router import install_console
+from service.webhooks.dispatcher import Dispatcher, RetryPolicy
+from service.webhooks.router import router as webhooks_router
 from service.workers import WorkerPool
 
 API_VERSION = "0.1.0"
@@ -37,6 +41,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         description=(service_doc or "").strip()
         + "\n\nCondition monitoring of rolling-element bearings.",
         lifespan=_lifespan,
+        docs_url=None,  # served by install_docs, without a CDN
+        redoc_url=None,  # ReDoc would load from a CDN: left out
     )
     app.state.settings = settings
     app.state.engine = make_engine(settings.database_url)
@@ -47,7 +53,21 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.diagnosis_queue = DiagnosisQueue(
         app.state.engine, lambda: app.state.settings, app.state.worker_pool
     )
+    app.state.webhook_dispatcher = (
+        Dispatcher(
+            app.state.engine,
+            policy=RetryPolicy(
+                base_s=settings.webhook_backoff_s,
+                max_s=settings.webhook_backoff_max_s,
+                timeout_s=settings.webhook_timeout_s,
+            ),
+            poll_s=settings.webhook_poll_s,
+        )
+        if settings.webhook_dispatch
+        else None
+    )
     install_error_handlers(app)
+    install_docs(app)
     app.include_router(health_router)
     app.include_router(_v1_router())
     install_console(app)
@@ -64,9 +84,14 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         # workers are forked (see service.workers); blocking the loop is fine at startup
         pool.start()
     queue.start()  # its threads after the fork
+    dispatcher: Dispatcher | None = app.state.webhook_dispatcher
+    if dispatcher is not None:
+        dispatcher.start()  # a thread: only once the workers are forked
     try:
         yield
     finally:
+        if dispatcher is not None:
+            dispatcher.stop()
         queue.stop()
         if pool is not None:
             pool.shutdown()
@@ -96,4 +121,6 @@ def _v1_router() -> APIRouter:
     v1.include_router(spectra_router)
     v1.include_router(simulations_router)
     v1.include_router(keys_router)
+    v1.include_router(alarms_router)
+    v1.include_router(webhooks_router)
     return v1

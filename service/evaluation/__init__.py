@@ -14,8 +14,9 @@ client
     Over HTTP against a running bearing-cm API (bounded concurrency, retries with
     exponential backoff, an Idempotency-Key per record from its content hash).
 metrics
-    ``Evaluation`` (the Evaluation JSON) and the scores it holds: confusion, sizing,
-    calibration of the confidence, and the same per group of records (``group_by``).
+    ``Evaluation`` (the Evaluation JSON of docs/contracts.md) and the scores it holds:
+    confusion, sizing, calibration of the confidence, and the same per group of records
+    (``group_by``).
 report
     The Markdown report and its PNG figures (confusion, sizes, reliability diagrams).
 api

@@ -1,6 +1,6 @@
 """The scores of a run: confusion matrix, accuracy, recall, false alarms, sizing.
 
-Definitions (README.md, "The Evaluation JSON"):
+Definitions (docs/contracts.md, Evaluation JSON; README.md, "The Evaluation JSON"):
 
 * ``confusion[true][predicted]``: counts; every true label gets all five verdicts.
 * ``accuracy_race_healthy``: share of records labelled healthy, outer or inner whose
