@@ -34,7 +34,7 @@ FAULT_LABELS = ("outer", "inner", "ball")
 
 # Logistic coefficients (intercept first) over ``features``; fitted by
 # ``fit_calibration`` on ``make_bank(BANK_SEED, BANK_SIZE)``.
-FAULT_COEFFICIENTS = (-5.5719, -0.6854, 1.5671, -1.1351, -0.1414, 3.2455)
+FAULT_COEFFICIENTS = (-5.5721, -0.6857, 1.5676, -1.1349, -0.1413, 3.2452)
 HEALTHY_COEFFICIENTS = (1.1811, 0.0067, 1.0112, 0.5164)
 
 
