@@ -53,6 +53,15 @@ class Settings(BaseSettings):
     max_fs_hz: float = Field(
         default=10_000_000.0, gt=0, description="Highest sampling rate accepted, Hz."
     )
+    decoder_memory_bytes: int = Field(
+        default=2 * 1024**3,
+        ge=64 * 1024**2,
+        description="Memory a record's decoder process may use beyond its imports, bytes "
+        "(else 413); every format but raw and .npy is decoded in such a process.",
+    )
+    decoder_timeout_s: float = Field(
+        default=120.0, gt=0, description="Longest a record's decoding may take, s (else 413)."
+    )
     diagnose_on_ingest: bool = Field(
         default=True,
         description="Diagnose each record in its POST (else it is stored with diagnosis "

@@ -11,6 +11,11 @@ _dispatch
     magic number; ``stream_samples``, the same handing out ``StreamedRecord`` chunks (raw
     and ``.npy`` read from their source a chunk at a time, never whole);
     ``supported_content_types()`` for 415 answers.
+_isolated
+    ``decode_isolated``: a record decoded in a short-lived child process that can open no
+    file and whose memory and time are bounded (``DecoderLimits``; ``DecodeLimit`` past
+    them). ``stream_samples`` decodes every format but raw and ``.npy`` there, and HDF5
+    is never decoded anywhere else.
 _raw, _npy, _wav, _csv, _mat, _json
     Raw little-endian float32/float64; ``.npy``/``.npz`` (headers parsed by hand, never
     ``np.load``, never a pickle); WAV (PCM and float, scipy); CSV/text (numpy, locale-free);
@@ -35,10 +40,14 @@ from service.readers._dispatch import (
     supported_content_types,
     supported_extensions,
 )
+from service.readers._isolated import DecodeLimit
+from service.readers._isolated import Limits as DecoderLimits
 
 __all__ = [
     "CHUNK_SAMPLES",
+    "DecodeLimit",
     "DecodedRecord",
+    "DecoderLimits",
     "ReaderError",
     "StreamedRecord",
     "TooManySamples",

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from pathlib import PurePath
 from typing import Any, TypeVar
 
-from service.readers import _csv, _json, _mat, _npy, _raw, _wav
+from service.readers import _csv, _isolated, _json, _mat, _npy, _raw, _wav
 from service.readers._base import (
     DecodedRecord,
     Input,
@@ -31,13 +32,14 @@ DECODERS: dict[str, Decoder] = {
 }
 
 
-def _decoded_whole(decoder: Decoder) -> Streamer:
-    return lambda source, **options: StreamedRecord.of(decoder(source, **options))
+def _decoded_isolated(fmt: str) -> Streamer:
+    return partial(_isolated.decode_isolated, fmt=fmt)
 
 
-# Raw and .npy values are read as the chunks are taken; the other formats decode whole.
+# Raw and .npy values are read as the chunks are taken; the other formats are decoded
+# whole, in a child process that can read nothing else and whose memory is bounded.
 STREAMERS: dict[str, Streamer] = {
-    **{fmt: _decoded_whole(decoder) for fmt, decoder in DECODERS.items()},
+    **{fmt: _decoded_isolated(fmt) for fmt in DECODERS},
     "raw": _raw.stream_raw,
     "npy": _npy.stream_npy,
 }
@@ -82,6 +84,9 @@ EXTENSIONS: dict[str, str] = {
     ".hdf5": "mat",
     ".json": "json",
 }
+
+# The formats that hold one series, which a channel cannot choose from.
+_SINGLE_SERIES = {"raw": "raw body", "npy": ".npy array", "json": "JSON record"}
 
 # Types that say nothing about the format: the file name (or the bytes) decide.
 _GENERIC_TYPES = {"", "application/octet-stream", "binary/octet-stream", "application/unknown"}
@@ -230,7 +235,9 @@ def stream_samples(source: Source, **options: Any) -> StreamedRecord:
     as far as its size and header tell (empty, truncated, too many samples, layout) and
     its values are read as ``chunks()`` are taken, so that it is never in memory whole;
     the non-finite check is then raised from ``chunks()``. Other formats are decoded
-    whole here and handed out as views.
+    whole in an isolated child process (``limits``: an ``_isolated.Limits``; its
+    samples spool to a temporary file in ``spool_dir``), which raises ``DecodeLimit``
+    past its memory or time.
     """
     return _dispatch(STREAMERS, source, **options)
 
@@ -244,6 +251,7 @@ def _dispatch(
     dtype: Any = None,
     channel: str | int | None = None,
     max_samples: int | None = None,
+    **extra: Any,
 ) -> R:
     if max_samples is not None and (isinstance(max_samples, bool) or max_samples < 1):
         raise ValueError(f"max_samples must be a positive integer, got {max_samples!r}")
@@ -251,8 +259,14 @@ def _dispatch(
     if filename is None and data.path is not None:
         filename = data.path.name
     fmt = detect_format(content_type, filename, dtype=dtype, head=lambda: data.head(1024))
+    if channel is not None and fmt in _SINGLE_SERIES:
+        raise ReaderError(
+            f"{fmt}: channel={channel!r} chooses a series of a multi-channel file, but a "
+            f"{_SINGLE_SERIES[fmt]} holds just one: leave channel out",
+            source_format=fmt,
+        )
     try:
-        return readers[fmt](data, dtype=dtype, channel=channel, max_samples=max_samples)
+        return readers[fmt](data, dtype=dtype, channel=channel, max_samples=max_samples, **extra)
     except ReaderError:
         raise
     except MemoryError:

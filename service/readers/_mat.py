@@ -9,6 +9,7 @@ numeric variable). The speed comes from a ``*RPM`` scalar, the rate from ``fs``/
 
 from __future__ import annotations
 
+import io
 import math
 import re
 from dataclasses import dataclass
@@ -166,19 +167,69 @@ def _decode_v5(source: Input, channel: str | int | None, max_samples: int | None
     return _assemble(arrays, signal, fs, rpm, variables, fmt, max_samples)
 
 
+# The HDF5 filters a record may be stored with: deflate, shuffle, fletcher32, nbit and
+# scaleoffset, all built into libhdf5; a user-defined filter would load a plugin.
+_BUILTIN_FILTERS = {1, 2, 3, 5, 6}
+
+
+def _refuse_outside_storage(h5: Any, fmt: str) -> dict[str, Any]:
+    """The file's top-level datasets, once none can read anything but this file.
+
+    Soft and external links, external storage, virtual datasets and user-defined filters
+    all make libhdf5 read another file (or load a library): such a file is refused
+    before any data is read.
+    """
+    import h5py
+
+    datasets = {}
+    for name in h5:
+        if name.startswith("#"):
+            continue
+        link = h5.get(name, getlink=True)
+        if not isinstance(link, h5py.HardLink):
+            kind = "an external link" if isinstance(link, h5py.ExternalLink) else "a soft link"
+            raise ReaderError(
+                f"{fmt}: {name!r} is {kind}: links to other objects or files are not followed",
+                source_format=fmt,
+            )
+        item = h5[name]
+        if not isinstance(item, h5py.Dataset):
+            continue
+        plist = item.id.get_create_plist()
+        if plist.get_external_count():
+            raise ReaderError(
+                f"{fmt}: dataset {name!r} keeps its data in external files: only data "
+                "stored in the uploaded file is read",
+                source_format=fmt,
+            )
+        if plist.get_layout() == h5py.h5d.VIRTUAL:
+            raise ReaderError(
+                f"{fmt}: dataset {name!r} is a virtual dataset (its data live in other "
+                "files): only data stored in the uploaded file is read",
+                source_format=fmt,
+            )
+        for index in range(plist.get_nfilters()):
+            code = plist.get_filter(index)[0]
+            if code not in _BUILTIN_FILTERS:
+                raise ReaderError(
+                    f"{fmt}: dataset {name!r} is stored with HDF5 filter {code}, not one "
+                    "built into HDF5 (deflate, shuffle, fletcher32, nbit, scaleoffset)",
+                    source_format=fmt,
+                )
+        datasets[name] = item
+    return datasets
+
+
 def _decode_hdf5(
     source: Input, channel: str | int | None, max_samples: int | None
 ) -> DecodedRecord:
+    """Decode in this process: the isolated decoder's child calls this (``decode_mat``)."""
     import h5py
 
     fmt = "mat73"
     try:
-        with source.open() as f, h5py.File(f, "r") as h5:
-            datasets = {
-                name: item
-                for name, item in h5.items()
-                if isinstance(item, h5py.Dataset) and not name.startswith("#")
-            }
+        with io.BytesIO(source.read()) as f, h5py.File(f, "r", locking=False) as h5:
+            datasets = _refuse_outside_storage(h5, fmt)
             variables = []
             for name, item in datasets.items():
                 cls = item.attrs.get("MATLAB_class", b"")
@@ -200,5 +251,12 @@ def decode_mat(
     source: Input, *, channel: str | int | None, max_samples: int | None, **_: Any
 ) -> DecodedRecord:
     if is_hdf5(source.head(_HDF5_OFFSETS[-1] + len(HDF5_MAGIC))):
-        return _decode_hdf5(source, channel, max_samples)
+        from service.readers import _isolated
+
+        if _isolated.INSIDE:
+            return _decode_hdf5(source, channel, max_samples)
+        # libhdf5 never runs in a process that can read other files (see _isolated)
+        return _isolated.decode_isolated(
+            source, "mat", channel=channel, max_samples=max_samples
+        ).decode()
     return _decode_v5(source, channel, max_samples)

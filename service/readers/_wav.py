@@ -16,7 +16,6 @@ import struct
 from typing import IO, Any
 
 import numpy as np
-from scipy.io import wavfile
 
 from service.readers._base import (
     DecodedRecord,
@@ -131,6 +130,8 @@ def decode_wav(
     body = b"fmt " + struct.pack("<I", len(fmt_chunk)) + fmt_chunk + (b"\0" * (len(fmt_chunk) & 1))
     body += b"data" + struct.pack("<I", len(data)) + data
     clean = RIFF_MAGIC + struct.pack("<I", 4 + len(body)) + WAVE_MAGIC + body
+    from scipy.io import wavfile  # here: scipy.io costs a decoder of another format 0.3 s
+
     try:
         rate, samples = wavfile.read(io.BytesIO(clean), mmap=False)
     except MemoryError:

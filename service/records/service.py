@@ -42,6 +42,8 @@ from service.errors import (
 from service.orm.diagnoses import Diagnosis
 from service.orm.records import Record
 from service.readers import (
+    DecodeLimit,
+    DecoderLimits,
     ReaderError,
     StreamedRecord,
     TooManySamples,
@@ -88,6 +90,8 @@ def _reader_errors() -> Iterator[None]:
         yield
     except TooManySamples as exc:
         raise PayloadTooLarge(f"{exc} (BCM_MAX_SAMPLES)") from exc
+    except DecodeLimit as exc:
+        raise PayloadTooLarge(f"{exc} (BCM_DECODER_MEMORY_BYTES, BCM_DECODER_TIMEOUT_S)") from exc
     except UnsupportedFormat as exc:
         raise UnsupportedMediaType(str(exc)) from exc
     except ReaderError as exc:
@@ -119,6 +123,12 @@ def _open(upload: Upload, meta: RecordMetadata, settings: Settings) -> StreamedR
             dtype=meta.dtype,
             channel=channel,
             max_samples=settings.max_samples,
+            limits=DecoderLimits(
+                memory_bytes=settings.decoder_memory_bytes,
+                cpu_s=max(1, round(settings.decoder_timeout_s)),
+                wall_s=settings.decoder_timeout_s,
+            ),
+            spool_dir=BlobStore(settings.blob_dir).tmp_dir,
         )
 
 
