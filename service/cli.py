@@ -28,6 +28,8 @@ def _serve(args: argparse.Namespace) -> int:
         port=args.port,
         workers=args.workers,
         log_level=settings.log_level,
+        timeout_keep_alive=settings.keep_alive_s,
+        http="service.server:TimedHttpToolsProtocol",
     )
     return 0
 

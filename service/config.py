@@ -31,6 +31,23 @@ class Settings(BaseSettings):
         default=REPO_ROOT / "migrations", description="Alembic script directory."
     )
     log_level: str = Field(default="info", description="uvicorn / service log level.")
+    # connections: idle clients are kept, slow ones are not
+    keep_alive_s: int = Field(
+        default=75,
+        ge=1,
+        description="How long an idle kept-alive connection stays open, s: longer than "
+        "the clients and proxies in front keep theirs (60 s is common), so that the server "
+        "never closes a connection a client is about to reuse.",
+    )
+    header_timeout_s: float = Field(
+        default=30.0, gt=0, description="Longest a request head may take to arrive, s (408)."
+    )
+    body_timeout_s: float = Field(
+        default=60.0,
+        gt=0,
+        description="Longest a request body may send nothing, s (408 on uploads; the "
+        "connection is closed).",
+    )
     # records: limits and validation
     max_body_bytes: int = Field(
         default=256 * 1024 * 1024,

@@ -12,6 +12,8 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from service.quoting import quoted
+
 logger = logging.getLogger("bearing_cm")
 
 PROBLEM_JSON = "application/problem+json"
@@ -61,6 +63,10 @@ class Conflict(ProblemError):
     status = 409
 
 
+class RequestTimeout(ProblemError):
+    status = 408
+
+
 class PayloadTooLarge(ProblemError):
     status = 413
 
@@ -77,6 +83,17 @@ class ServiceUnavailable(ProblemError):
     status = 503
 
 
+def _quoted_errors(errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [
+        {
+            **error,
+            "loc": [quoted(str(p), 200) for p in error.get("loc", ())],
+            "msg": quoted(str(error.get("msg", ""))),
+        }
+        for error in errors[:50]
+    ]
+
+
 def problem_response(
     status: int,
     detail: str,
@@ -91,12 +108,12 @@ def problem_response(
         "type": "about:blank",
         "title": title or HTTPStatus(status).phrase,
         "status": status,
-        "detail": detail,
+        "detail": quoted(detail),
     }
     if instance:
         body["instance"] = instance
     if errors:
-        body["errors"] = jsonable_encoder(errors)
+        body["errors"] = jsonable_encoder(_quoted_errors(errors))
     return JSONResponse(body, status_code=status, media_type=PROBLEM_JSON, headers=headers)
 
 

@@ -30,6 +30,7 @@ from service.readers._base import (
     DecodedRecord,
     ReaderError,
     StreamedRecord,
+    TooManyBytes,
     TooManySamples,
     UnsupportedFormat,
 )
@@ -50,6 +51,7 @@ __all__ = [
     "DecoderLimits",
     "ReaderError",
     "StreamedRecord",
+    "TooManyBytes",
     "TooManySamples",
     "UnsupportedFormat",
     "decode_samples",

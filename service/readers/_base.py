@@ -13,6 +13,8 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
+from service.quoting import quoted
+
 Source = bytes | bytearray | memoryview | str | os.PathLike[str] | BinaryIO
 
 # Array kinds a record may be stored as: float, signed and unsigned integer.
@@ -26,7 +28,7 @@ class ReaderError(ValueError):
     """The input cannot be decoded into samples; the message says what is wrong."""
 
     def __init__(self, message: str, *, source_format: str | None = None) -> None:
-        super().__init__(message)
+        super().__init__(quoted(message))  # a message may quote the input: a part of it
         self.source_format = source_format
 
 
@@ -37,6 +39,10 @@ class TooManySamples(ReaderError):
         super().__init__(message, source_format=source_format)
         self.n_samples = n_samples
         self.max_samples = max_samples
+
+
+class TooManyBytes(ReaderError):
+    """A compressed record declares more bytes than ``max_bytes`` (the service answers 413)."""
 
 
 class UnsupportedFormat(ReaderError):

@@ -37,6 +37,8 @@ _TIME_NAMES_MS = {"time_ms": 1e-3, "t_ms": 1e-3, "ms": 1e-3}
 _COMMENT_LINE = re.compile(r"^[ \t]*#.*$", re.MULTILINE)
 _DATA_LINE = re.compile(r"^[ \t]*[^#\s]", re.MULTILINE)
 _UNIT = re.compile(r"^(?P<name>.*?)\s*[\[(](?P<unit>[^\])]*)[\])]\s*$")
+# More columns than this is not a record (and would only cost time to split and name).
+MAX_COLUMNS = 1024
 # Steps of a time column may differ from their mean by this share (printed times are rounded).
 _TIME_STEP_TOLERANCE = 0.1
 
@@ -99,6 +101,13 @@ def _delimiter(line: str) -> str | None:
 
 
 def _split(line: str, delimiter: str | None) -> list[str]:
+    n_fields = line.count(delimiter) + 1 if delimiter else len(line.split(None, MAX_COLUMNS))
+    if n_fields > MAX_COLUMNS:
+        raise ReaderError(
+            f"csv: a line of {n_fields if delimiter else 'more than ' + str(MAX_COLUMNS)} "
+            f"fields: a record has at most {MAX_COLUMNS} columns",
+            source_format=_FMT,
+        )
     fields = line.split(delimiter) if delimiter else line.split()
     return [f.strip().strip('"').strip("'").strip() for f in fields]
 

@@ -179,6 +179,7 @@ def decode_samples(
     dtype: Any = None,
     channel: str | int | None = None,
     max_samples: int | None = None,
+    max_bytes: int | None = None,
 ) -> DecodedRecord:
     """Decode one accelerometer record.
 
@@ -201,6 +202,9 @@ def decode_samples(
     max_samples
         Refuse records with more samples (``TooManySamples``), checked before the data is
         read wherever the format declares its size.
+    max_bytes
+        Refuse a compressed record (npz) whose arrays declare more bytes uncompressed
+        (``TooManyBytes``), before they are decompressed.
 
     Returns
     -------
@@ -213,6 +217,8 @@ def decode_samples(
         Neither content type nor file name names a supported format.
     TooManySamples
         More than ``max_samples`` samples.
+    TooManyBytes
+        More than ``max_bytes`` declared by a compressed record.
     ReaderError
         Anything else wrong with the input; the message names the format and the problem.
     """
@@ -224,6 +230,7 @@ def decode_samples(
         dtype=dtype,
         channel=channel,
         max_samples=max_samples,
+        max_bytes=max_bytes,
     )
 
 
@@ -251,6 +258,7 @@ def _dispatch(
     dtype: Any = None,
     channel: str | int | None = None,
     max_samples: int | None = None,
+    max_bytes: int | None = None,
     **extra: Any,
 ) -> R:
     if max_samples is not None and (isinstance(max_samples, bool) or max_samples < 1):
@@ -266,7 +274,14 @@ def _dispatch(
             source_format=fmt,
         )
     try:
-        return readers[fmt](data, dtype=dtype, channel=channel, max_samples=max_samples, **extra)
+        return readers[fmt](
+            data,
+            dtype=dtype,
+            channel=channel,
+            max_samples=max_samples,
+            max_bytes=max_bytes,
+            **extra,
+        )
     except ReaderError:
         raise
     except MemoryError:

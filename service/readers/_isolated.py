@@ -46,6 +46,7 @@ from service.readers._base import (
     Input,
     ReaderError,
     StreamedRecord,
+    TooManyBytes,
     TooManySamples,
     _stream_values,
 )
@@ -53,6 +54,8 @@ from service.readers._base import (
 _CHUNK_BYTES = 1 << 20
 # The reply's first line (what the record is) is JSON; longer than this is not ours.
 _MAX_REPLY_LINE = 1 << 20
+# A record's metadata (column names, ...) longer than this comes back truncated.
+_MAX_METADATA_CHARS = 64 * 1024
 _NOBODY = 65534
 _PR_SET_NO_NEW_PRIVS = 38
 _FLOAT64 = np.dtype("<f8")
@@ -129,6 +132,8 @@ def _failure(reply: dict[str, Any], fmt: str) -> Exception:
             n_samples=int(reply["n_samples"]),
             max_samples=int(reply["max_samples"]),
         )
+    if kind == "too_many_bytes":
+        return TooManyBytes(message, source_format=fmt)
     if kind == "reader":
         return ReaderError(message, source_format=reply.get("source_format") or fmt)
     if kind == "unsupported":
@@ -143,14 +148,19 @@ def _failure(reply: dict[str, Any], fmt: str) -> Exception:
     return RuntimeError(f"the {fmt} decoder process failed: {message}")
 
 
-def _died(status: int, fmt: str, limits: Limits, timed_out: bool) -> Exception:
+def _died(status: int, fmt: str, limits: Limits, timed_out: bool) -> ReaderError:
     if timed_out or status in (-signal.SIGXCPU, -signal.SIGKILL):
         return DecodeLimit(
             f"{fmt}: decoding the record takes longer than the decoder is given "
             f"({limits.cpu_s} s of CPU, {limits.wall_s:g} s)",
             source_format=fmt,
         )
-    return RuntimeError(f"the {fmt} decoder process exited with status {status}")
+    # a decoder that crashes (libhdf5 on a crafted file, an allocation that failed where
+    # Python cannot raise) was undone by its input
+    return ReaderError(
+        f"{fmt}: the file cannot be decoded (its decoder ended with status {status})",
+        source_format=fmt,
+    )
 
 
 def decode_isolated(
@@ -160,6 +170,7 @@ def decode_isolated(
     dtype: Any = None,
     channel: str | int | None = None,
     max_samples: int | None = None,
+    max_bytes: int | None = None,
     limits: Limits | None = None,
     spool_dir: Path | None = None,
 ) -> StreamedRecord:
@@ -177,6 +188,7 @@ def decode_isolated(
             "dtype": None if dtype is None else str(dtype),
             "channel": channel,
             "max_samples": max_samples,
+            "max_bytes": max_bytes,
             "size": source.size,
         }
     ).encode()
@@ -351,6 +363,7 @@ def _serve(stdin: BinaryIO, stdout: BinaryIO) -> None:
             dtype=request["dtype"],
             channel=request["channel"],
             max_samples=request["max_samples"],
+            max_bytes=request["max_bytes"],
         )
     except TooManySamples as exc:
         _reply(
@@ -366,6 +379,9 @@ def _serve(stdin: BinaryIO, stdout: BinaryIO) -> None:
     except UnsupportedFormat as exc:
         _reply(stdout, {"error": "unsupported", "message": str(exc)})
         return
+    except TooManyBytes as exc:
+        _reply(stdout, {"error": "too_many_bytes", "message": str(exc)})
+        return
     except DecodeLimit:
         _reply(stdout, {"error": "memory"})
         return
@@ -376,6 +392,9 @@ def _serve(stdin: BinaryIO, stdout: BinaryIO) -> None:
         _reply(stdout, {"error": "memory"})
         return
     del data
+    metadata = record.metadata
+    if len(json.dumps(metadata)) > _MAX_METADATA_CHARS:  # e.g. 1024 long column names
+        metadata = {"dtype": metadata.get("dtype"), "truncated": True}
     _reply(
         stdout,
         {
@@ -385,7 +404,7 @@ def _serve(stdin: BinaryIO, stdout: BinaryIO) -> None:
             "rpm": record.rpm,
             "source_format": record.source_format,
             "channel": record.channel,
-            "metadata": record.metadata,
+            "metadata": metadata,
         },
     )
     samples = record.samples.astype(_FLOAT64, copy=False)

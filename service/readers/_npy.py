@@ -2,7 +2,9 @@
 
 ``np.load`` is never called: the header gives dtype and shape, object arrays are refused
 (so no pickle can run), and the declared size is checked against ``max_samples`` before a
-byte of data is read or decompressed (an npz member cannot inflate into a bomb).
+byte of data is read or decompressed (an npz member cannot inflate into a bomb): the
+header's shape must fit in the size the zip declares for its member (which bounds the
+decompression), and those sizes count against ``max_bytes`` as if sent uncompressed.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from service.readers._base import (
     Input,
     ReaderError,
     StreamedRecord,
+    TooManyBytes,
     check_count,
     check_layout,
     finish,
@@ -123,6 +126,7 @@ class _Member:
         self.what = f"array {self.name!r}"
         with archive.open(info) as f:
             self.shape, self.dtype = _read_header(f, "npz", self.what)
+            self.n_bytes = f.tell() + math.prod(self.shape) * self.dtype.itemsize
 
     @property
     def is_series(self) -> bool:
@@ -184,8 +188,32 @@ def _scalar(members: dict[str, _Member], names: tuple[str, ...], what: str) -> f
     return None
 
 
+def _check_declared(members: list[_Member], max_bytes: int | None) -> None:
+    """What the members to be read declare, uncompressed, counts against ``max_bytes``; a
+    header must fit in its member (the zip's size bounds what is decompressed)."""
+    for member in members:
+        if member.n_bytes > member.info.file_size:
+            raise ReaderError(
+                f"npz: {member.what} is truncated: its header declares {member.n_bytes} "
+                f"bytes, the archive says the member holds {member.info.file_size}",
+                source_format="npz",
+            )
+    declared = sum(m.info.file_size for m in members)
+    if max_bytes is not None and declared > max_bytes:
+        raise TooManyBytes(
+            f"npz: {', '.join(m.what for m in members)} declare {declared} bytes uncompressed, "
+            f"more than the limit of {max_bytes} bytes",
+            source_format="npz",
+        )
+
+
 def decode_npz(
-    source: Input, *, channel: str | int | None, max_samples: int | None, **_: Any
+    source: Input,
+    *,
+    channel: str | int | None,
+    max_samples: int | None,
+    max_bytes: int | None = None,
+    **_: Any,
 ) -> DecodedRecord:
     with source.open() as f, _open_zip(f) as archive:
         try:
@@ -201,6 +229,10 @@ def decode_npz(
             signal = _pick_signal(members, channel)
             squeezed = check_layout(signal.shape, signal.dtype, "npz", signal.what)
             check_count(squeezed[0], max_samples, "npz", signal.what)
+            _check_declared(
+                [signal, *(members[n] for n in _FS_NAMES + _RPM_NAMES if n in members)],
+                max_bytes,
+            )
             fs_hz = _scalar(members, _FS_NAMES, "sampling rate")
             rpm = _scalar(members, _RPM_NAMES, "speed")
             values = signal.read()

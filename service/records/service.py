@@ -16,6 +16,7 @@ import binascii
 import hashlib
 import json
 import logging
+import os
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -46,8 +47,10 @@ from service.readers import (
     DecoderLimits,
     ReaderError,
     StreamedRecord,
+    TooManyBytes,
     TooManySamples,
     UnsupportedFormat,
+    detect_format,
     stream_samples,
 )
 from service.records import repository
@@ -90,6 +93,8 @@ def _reader_errors() -> Iterator[None]:
         yield
     except TooManySamples as exc:
         raise PayloadTooLarge(f"{exc} (BCM_MAX_SAMPLES)") from exc
+    except TooManyBytes as exc:
+        raise PayloadTooLarge(f"{exc} (BCM_MAX_BODY_BYTES)") from exc
     except DecodeLimit as exc:
         raise PayloadTooLarge(f"{exc} (BCM_DECODER_MEMORY_BYTES, BCM_DECODER_TIMEOUT_S)") from exc
     except UnsupportedFormat as exc:
@@ -111,11 +116,29 @@ def _storage_errors(record_id: uuid.UUID) -> Iterator[None]:
         ) from exc
 
 
+def _check_json_size(upload: Upload, meta: RecordMetadata, settings: Settings) -> None:
+    """A JSON record, however it came (body, multipart, chunked), under the JSON limit."""
+
+    def head() -> bytes:
+        upload.file.seek(0)
+        return upload.file.read(1024)
+
+    fmt = detect_format(upload.content_type, upload.filename, dtype=meta.dtype, head=head)
+    size = upload.file.seek(0, os.SEEK_END)
+    upload.file.seek(0)
+    if fmt == "json" and size > settings.max_json_bytes:
+        raise PayloadTooLarge(
+            f"the JSON record has {size} bytes, more than the limit of "
+            f"{settings.max_json_bytes} bytes (the JSON limit, BCM_MAX_JSON_BYTES)"
+        )
+
+
 def _open(upload: Upload, meta: RecordMetadata, settings: Settings) -> StreamedRecord:
     channel: str | int | None = meta.channel
     if isinstance(channel, str) and channel.isdigit():
         channel = int(channel)
     with _reader_errors():
+        _check_json_size(upload, meta, settings)
         return stream_samples(
             upload.file,
             content_type=upload.content_type,
@@ -123,6 +146,7 @@ def _open(upload: Upload, meta: RecordMetadata, settings: Settings) -> StreamedR
             dtype=meta.dtype,
             channel=channel,
             max_samples=settings.max_samples,
+            max_bytes=settings.max_body_bytes,
             limits=DecoderLimits(
                 memory_bytes=settings.decoder_memory_bytes,
                 cpu_s=max(1, round(settings.decoder_timeout_s)),

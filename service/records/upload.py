@@ -5,7 +5,7 @@ file next to the blob store, never held in memory whole; a multipart body is par
 arrives (its file part spools to disk past 1 MiB). Both count bytes as they come: past
 ``max_body_bytes`` the upload stops with 413, whatever Content-Length said (or did not
 say, for a chunked body); a body that ends before or runs past its Content-Length is a
-400.
+400, one that sends nothing for ``body_timeout_s`` a 408.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, BinaryIO
 
+import anyio
 from fastapi import Depends, Request
 from starlette.datastructures import UploadFile
 from starlette.formparsers import MultiPartException, MultiPartParser
@@ -25,7 +26,7 @@ from starlette.requests import ClientDisconnect
 
 from service.auth.deps import Principal, require_write
 from service.deps import SettingsDep
-from service.errors import BadRequest, PayloadTooLarge, Unprocessable
+from service.errors import BadRequest, PayloadTooLarge, RequestTimeout, Unprocessable
 from service.storage import BlobStore
 
 _MULTIPART = "multipart/form-data"
@@ -68,21 +69,47 @@ def _declared_length(request: Request) -> int | None:
 class _Counter:
     """The request body as an async stream that enforces the limit and Content-Length."""
 
-    def __init__(self, request: Request, *, limit: int, declared: int | None) -> None:
+    def __init__(
+        self,
+        request: Request,
+        *,
+        limit: int,
+        limit_name: str,
+        declared: int | None,
+        timeout_s: float,
+    ) -> None:
         self.request = request
+        self.timeout_s = timeout_s
         self.limit = limit
+        self.limit_name = limit_name
         self.declared = declared
         self.n_bytes = 0
 
+    async def _chunks(self) -> AsyncIterator[bytes]:
+        """The body's chunks; one that takes longer than the body timeout is a 408."""
+        chunks = self.request.stream().__aiter__()
+        while True:
+            try:
+                with anyio.fail_after(self.timeout_s):
+                    chunk = await chunks.__anext__()
+            except StopAsyncIteration:
+                return
+            except TimeoutError:
+                raise RequestTimeout(
+                    f"the body sent nothing for {self.timeout_s:g} s after {self.n_bytes} bytes "
+                    "(BCM_BODY_TIMEOUT_S)"
+                ) from None
+            yield chunk
+
     async def stream(self) -> AsyncIterator[bytes]:
         try:
-            async for chunk in self.request.stream():
+            async for chunk in self._chunks():
                 if not chunk:
                     continue
                 self.n_bytes += len(chunk)
                 if self.n_bytes > self.limit:
                     raise PayloadTooLarge(
-                        f"the body exceeds the limit of {self.limit} bytes (BCM_MAX_BODY_BYTES)"
+                        f"the body exceeds the limit of {self.limit} bytes ({self.limit_name})"
                     )
                 if self.declared is not None and self.n_bytes > self.declared:
                     raise BadRequest(
@@ -150,16 +177,23 @@ async def receive_upload(
     """Stream the request body to disk under the limits; removed after the response."""
     content_type = request.headers.get("content-type")
     base_type = (content_type or "").split(";", 1)[0].strip().lower()
-    limit = settings.max_body_bytes
-    if base_type in _JSON_TYPES or base_type.endswith("+json"):
-        limit = min(limit, settings.max_json_bytes)
+    limit, limit_name = settings.max_body_bytes, "BCM_MAX_BODY_BYTES"
+    if (base_type in _JSON_TYPES or base_type.endswith("+json")) and (
+        settings.max_json_bytes < limit
+    ):
+        limit, limit_name = settings.max_json_bytes, "the JSON limit, BCM_MAX_JSON_BYTES"
     declared = _declared_length(request)
     if declared is not None and declared > limit:
         raise PayloadTooLarge(
-            f"Content-Length {declared} exceeds the limit of {limit} bytes"
-            + (" for JSON (BCM_MAX_JSON_BYTES)" if limit < settings.max_body_bytes else "")
+            f"Content-Length {declared} exceeds the limit of {limit} bytes ({limit_name})"
         )
-    counter = _Counter(request, limit=limit, declared=declared)
+    counter = _Counter(
+        request,
+        limit=limit,
+        limit_name=limit_name,
+        declared=declared,
+        timeout_s=settings.body_timeout_s,
+    )
     if base_type == _MULTIPART:
         upload = await _parse_multipart(request, counter)
         try:

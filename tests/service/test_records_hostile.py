@@ -4,7 +4,9 @@ memory, or echo megabytes back; and the small validation faults a probe found.""
 from __future__ import annotations
 
 import io
+import json
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +43,15 @@ def _post(client, auth, data: bytes, content_type: str = HDF5, **params):  # typ
         params={**QUERY, **params},
         content=data,
         headers={**auth, "Content-Type": content_type},
+    )
+
+
+def _post_file(client, auth, name: str, data: bytes, content_type: str):  # type: ignore[no-untyped-def]
+    return client.post(
+        "/v1/records",
+        data={k: str(v) for k, v in QUERY.items()},
+        files={"file": (name, io.BytesIO(data), content_type)},
+        headers=auth,
     )
 
 
@@ -105,12 +116,7 @@ def test_hdf5_that_points_outside_itself_is_422(client, auth, tmp_path, build, w
 
 def test_hdf5_as_multipart_is_refused_the_same(client, auth) -> None:
     data = h5_external(Path("/etc/passwd"), 1500)
-    response = client.post(
-        "/v1/records",
-        data={k: str(v) for k, v in QUERY.items()},
-        files={"file": ("r.mat", io.BytesIO(data), "application/octet-stream")},
-        headers=auth,
-    )
+    response = _post_file(client, auth, "r.mat", data, "application/octet-stream")
     assert response.status_code == 422, response.text
     assert b"root:" not in response.content
 
@@ -128,3 +134,91 @@ def test_a_plain_hdf5_record_is_still_accepted(client, auth) -> None:
     assert response.json()["source_format"] == "mat73"
     samples = client.get(f"/v1/records/{response.json()['id']}/samples", headers=auth)
     np.testing.assert_array_equal(np.load(io.BytesIO(samples.content)), x)
+
+
+# --- item: every format within the limits, whatever the route ----------------------------
+
+
+def _limits(app, **changes) -> None:  # type: ignore[no-untyped-def]
+    app.state.settings = app.state.settings.model_copy(update=changes)
+
+
+def _json_record(n: int) -> bytes:
+    return json.dumps({"samples": [0.1234567] * n, "fs_hz": 12000}).encode()
+
+
+def test_json_as_multipart_is_held_to_the_json_limit(client, app, auth) -> None:
+    _limits(app, max_json_bytes=64 * 1024)
+    data = _json_record(20_000)  # 200 KB, under the body limit, over the JSON one
+    response = _post_file(client, auth, "r.json", data, "application/json")
+    assert response.status_code == 413, response.text
+    assert "BCM_MAX_JSON_BYTES" in response.json()["detail"]
+    assert _records(client, auth) == []
+
+
+def test_a_chunked_json_body_413_names_the_json_limit(client, app, auth) -> None:
+    _limits(app, max_json_bytes=64 * 1024)
+    data = _json_record(20_000)
+    response = client.post(
+        "/v1/records",
+        params=QUERY,
+        content=(data[i : i + 8192] for i in range(0, len(data), 8192)),
+        headers={**auth, "Content-Type": "application/json"},
+    )
+    assert response.status_code == 413, response.text
+    assert "BCM_MAX_JSON_BYTES" in response.json()["detail"]
+    assert "BCM_MAX_BODY_BYTES" not in response.json()["detail"]
+
+
+def _npz(**arrays: np.ndarray) -> bytes:
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    return buffer.getvalue()
+
+
+def test_a_compressed_npz_counts_by_what_it_declares(client, app, auth) -> None:
+    _limits(app, max_body_bytes=1024 * 1024)
+    data = _npz(signal=np.zeros(2_000_000), fs=np.array(12000.0))  # 16 MB declared
+    assert len(data) < 100_000
+    response = _post(client, auth, data, "application/x-npz")
+    assert response.status_code == 413, response.text
+    detail = response.json()["detail"]
+    assert "declare 16000" in detail and "BCM_MAX_BODY_BYTES" in detail
+    assert _records(client, auth) == []
+
+
+def test_an_npz_whose_header_outgrows_its_member_is_422_before_inflating(client, auth) -> None:
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        header, {"descr": "<f8", "fortran_order": False, "shape": (1_000_000,)}
+    )
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("signal.npy", b"\x93NUMPY\x01\x00" + header.getvalue()[8:] + b"\0" * 64)
+    response = _post(client, auth, buffer.getvalue(), "application/x-npz")
+    assert response.status_code in (413, 422), response.text
+    assert "declares" in response.json()["detail"]
+
+
+# --- item: bounded error bodies ------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "body",
+    [
+        b"x" * 2_000_000 + b"\n",  # a 2 MB header and no data
+        b",".join(b"column%d" % i for i in range(100_000)) + b"\n" + b"1," * 99_999 + b"1\n",
+        b"a," * 1_000_000 + b"\n",
+    ],
+    ids=["long-header", "100k-columns", "2MB-line"],
+)
+def test_an_error_quotes_a_bounded_part_of_the_input(client, auth, body: bytes) -> None:
+    response = _post(client, auth, body, "text/csv", fs_hz=12000)
+    assert 400 <= response.status_code < 500, response.text[:500]
+    assert len(response.content) < 5000, len(response.content)
+
+
+def test_a_validation_error_quotes_a_bounded_name(client, auth) -> None:
+    response = client.post("/v1/assets", json={"name": "a", "x" * 100_000: 1}, headers=auth)
+    assert response.status_code == 422
+    assert len(response.content) < 5000

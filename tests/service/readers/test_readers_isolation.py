@@ -136,3 +136,8 @@ def test_the_locked_down_child_can_open_no_file(tmp_path) -> None:
     assert b"secret-line" not in result.stdout
     assert len(attempts.split(";")) == 6
     assert fs == "1000.0"
+
+
+def test_a_decoder_past_its_time_is_killed_and_a_decode_limit() -> None:
+    with pytest.raises(DecodeLimit, match="takes longer"):
+        stream_samples(b"1\n2\n3\n", content_type="text/csv", limits=DecoderLimits(wall_s=0.01))
