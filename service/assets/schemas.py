@@ -8,6 +8,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from service.fields import FreeText, LoadN, Name
+
 Direction = Literal["horizontal", "vertical", "axial", "radial"]
 
 
@@ -16,8 +18,8 @@ class AssetCreate(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    name: str = Field(min_length=1, max_length=200, description="Name, unique in the org.")
-    description: str | None = Field(default=None, max_length=2000, description="Free text.")
+    name: Name = Field(description="Name, unique in the org.")
+    description: FreeText | None = Field(default=None, description="Free text.")
 
 
 class PointCreate(BaseModel):
@@ -25,17 +27,13 @@ class PointCreate(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    name: str = Field(min_length=1, max_length=200, description="Name, unique in the asset.")
-    bearing: str = Field(
-        min_length=1,
-        max_length=200,
+    name: Name = Field(description="Name, unique in the asset.")
+    bearing: Name = Field(
         description="The bearing under the sensor: a catalogue name, or the name or id "
         "of one of the organization's bearings.",
     )
     direction: Direction = Field(description="Sensor axis: horizontal, vertical, axial, radial.")
-    load_n: float | None = Field(
-        default=None, ge=0, le=1e8, description="Default radial load on the bearing, N."
-    )
+    load_n: LoadN | None = Field(default=None, description="Default radial load on the bearing, N.")
 
 
 class PointRead(BaseModel):

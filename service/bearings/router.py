@@ -32,7 +32,8 @@ def create_bearing(
     return service.create_bearing(session, principal.org_id, payload)
 
 
-@router.get("/{bearing_ref}", response_model=BearingRead, summary="Get a bearing")
+# a path parameter: a bearing's name may hold "/" (sent as %2F or as is)
+@router.get("/{bearing_ref:path}", response_model=BearingRead, summary="Get a bearing")
 def get_bearing(bearing_ref: str, principal: ReadPrincipal, session: SessionDep) -> BearingRead:
     """One bearing by catalogue name, or by the name or id of an organization bearing."""
     return service.get_bearing_read(session, principal.org_id, bearing_ref)

@@ -7,6 +7,8 @@ from datetime import datetime
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from service.fields import FreeText, Name
+
 
 class FaultOrders(BaseModel):
     """Fault frequencies in shaft orders (multiples of the shaft rotation rate)."""
@@ -22,16 +24,14 @@ class BearingCreate(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    name: str = Field(min_length=1, max_length=200, description="Name, unique in the organization.")
+    name: Name = Field(description="Name, unique in the organization.")
     n_balls: int = Field(ge=3, le=200, description="Number of rolling elements Z.")
     ball_diameter_mm: float = Field(ge=0.01, le=1000, description="Ball diameter d in mm.")
     pitch_diameter_mm: float = Field(ge=0.1, le=10_000, description="Pitch diameter D in mm.")
     contact_angle_deg: float = Field(
         default=0.0, ge=0, lt=90, description="Nominal contact angle in degrees."
     )
-    source: str | None = Field(
-        default=None, max_length=2000, description="Where the numbers come from."
-    )
+    source: FreeText | None = Field(default=None, description="Where the numbers come from.")
 
 
 class BearingRead(BaseModel):

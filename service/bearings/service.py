@@ -15,6 +15,7 @@ from model.errors import ParameterError
 from service.bearings import repository
 from service.bearings.schemas import BearingCreate, BearingRead, FaultOrders
 from service.errors import Conflict, NotFound, Unprocessable
+from service.fields import control_character
 from service.orm.bearings import Bearing
 
 _MM = 1e-3
@@ -59,6 +60,8 @@ def _parse_id(ref: str) -> uuid.UUID | None:
 def find_bearing(session: Session, org_id: uuid.UUID, ref: str) -> ResolvedBearing | None:
     """The bearing ``ref`` names: an organization bearing's id or name, else a catalogue
     name (exact, then ignoring case)."""
+    if control_character(ref) is not None:
+        return None  # no name holds one (service.fields), and PostgreSQL cannot compare NUL
     bearing_id = _parse_id(ref)
     row = (
         repository.get_bearing_by_id(session, org_id, bearing_id)

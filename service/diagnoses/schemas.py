@@ -8,6 +8,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from service.fields import LoadN
+
 Verdict = Literal["healthy", "outer", "inner", "ball", "no_call"]
 LoadSource = Literal["request", "record", "point", "unknown"]
 
@@ -80,10 +82,8 @@ class DiagnosisRequest(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    load_n: float | None = Field(
+    load_n: LoadN | None = Field(
         default=None,
-        gt=0,
-        le=1e7,
         description="Radial load, N; default the record's, else the point's, else unknown.",
     )
     model_matching: bool = Field(

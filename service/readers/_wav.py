@@ -29,6 +29,8 @@ from service.readers._base import (
 RIFF_MAGIC = b"RIFF"
 WAVE_MAGIC = b"WAVE"
 _FMT = "wav"
+# The sample sizes scipy reads (PCM 8-32 bits, float 32/64).
+_BITS = (8, 16, 24, 32, 64)
 # A fmt chunk is 16, 18 or 40 bytes; more is not a WAV header.
 _MAX_FMT_CHUNK = 1024
 
@@ -76,6 +78,25 @@ def _chunks(f: IO[bytes], size: int) -> tuple[bytes, int, int]:
     )
 
 
+def _frame_bytes(fmt_chunk: bytes) -> int:
+    """The bytes of one frame, once the fmt chunk's channels, bits and block agree."""
+    _, n_channels, _, _, block, bits = struct.unpack("<HHIIHH", fmt_chunk[:16])
+    if n_channels == 0:
+        raise ReaderError("wav: bad fmt chunk: 0 channels", source_format=_FMT)
+    if bits not in _BITS:
+        raise ReaderError(
+            f"wav: bad fmt chunk: {bits} bits per sample (expected 8, 16, 24, 32 or 64)",
+            source_format=_FMT,
+        )
+    if block != n_channels * bits // 8:
+        raise ReaderError(
+            f"wav: bad fmt chunk: {n_channels} channels of {bits} bits make "
+            f"{n_channels * bits // 8} bytes a frame, the header says {block}",
+            source_format=_FMT,
+        )
+    return block
+
+
 def _scale(dtype: np.dtype) -> tuple[float, float]:
     """(offset, factor) taking stored PCM integers to full scale = 1.0."""
     if dtype.kind == "u":  # 8-bit PCM is unsigned, centred on 128
@@ -114,15 +135,7 @@ def decode_wav(
 ) -> DecodedRecord:
     with source.open() as f:
         fmt_chunk, data_offset, data_size = _chunks(f, source.size)
-        n_channels, block = (
-            struct.unpack("<H", fmt_chunk[2:4])[0],
-            struct.unpack("<H", fmt_chunk[12:14])[0],
-        )
-        if n_channels == 0 or block == 0:
-            raise ReaderError(
-                f"wav: bad fmt chunk ({n_channels} channels, {block} bytes a frame)",
-                source_format=_FMT,
-            )
+        block = _frame_bytes(fmt_chunk)
         check_count(data_size // block, max_samples, _FMT, "data chunk")
         f.seek(data_offset)
         data = f.read(data_size)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import uuid
 from datetime import datetime
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import AwareDatetime, BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, AwareDatetime, BaseModel, ConfigDict, Field
+
+from service.fields import LoadN, Name, no_control_characters
 
 Units = Literal["g", "m/s^2"]
 RawDtype = Literal["float32", "float64"]
@@ -21,10 +23,8 @@ class RecordMetadata(BaseModel):
     point_id: uuid.UUID | None = Field(
         default=None, description="Measurement point the record was taken at."
     )
-    bearing: str | None = Field(
+    bearing: Name | None = Field(
         default=None,
-        min_length=1,
-        max_length=200,
         description="Bearing (catalogue name, or name or id of an organization bearing), "
         "for a record without a point.",
     )
@@ -37,12 +37,8 @@ class RecordMetadata(BaseModel):
         allow_inf_nan=False,
         description="Nominal shaft speed, rpm (or from the file).",
     )
-    load_n: float | None = Field(
-        default=None,
-        ge=0,
-        le=1e8,
-        allow_inf_nan=False,
-        description="Radial load on the bearing, N (default: the point's).",
+    load_n: LoadN | None = Field(
+        default=None, description="Radial load on the bearing, N (default: the point's)."
     )
     measured_at: AwareDatetime | None = Field(
         default=None,
@@ -55,7 +51,7 @@ class RecordMetadata(BaseModel):
         default=None,
         description="Raw octet-stream bodies only: little-endian float32 (default) or float64.",
     )
-    channel: str | None = Field(
+    channel: Annotated[str, AfterValidator(no_control_characters)] | None = Field(
         default=None,
         max_length=100,
         description="Which series of a multi-channel file: npz array, CSV column, "

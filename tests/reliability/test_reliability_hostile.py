@@ -201,3 +201,82 @@ def test_every_format_decodes_within_bounded_server_memory(
     # the records decode to 160 MB and more; the server holds 1 MiB chunks of them
     assert growth_mib < 120, growth_mib
     assert rss.decoder_peak < 1024 * MIB + 400 * MIB  # its limit plus its imports
+
+
+# --- the outside probe, replayed: org B tries to read org A's data and the server's files --
+
+
+def _hdf5_probes(server: LiveServer, blob: Path, tmp: Path) -> list[tuple[str, bytes, bytes]]:
+    """(name, upload, secret that must not come back) of every reading-outside trick."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "service" / "readers"))
+    from bcm_hostile import SECRET, h5_external, h5_external_link, h5_virtual
+
+    targets = [Path("/etc/passwd"), blob]
+    database = Path(server.database_url.removeprefix("sqlite:///"))
+    targets += [p for p in (database, Path(f"{database}-wal")) if p.is_file()]
+    probes = []
+    for target in targets:
+        secret = target.read_bytes()[:4096]
+        probes.append(
+            (f"external {target.name}", h5_external(target, max(1500, len(secret))), secret)
+        )
+    probes.append(("virtual dataset", h5_virtual(tmp), SECRET))
+    probes.append(("external link", h5_external_link(tmp), SECRET))
+    return probes
+
+
+def test_the_outside_probe_reads_nothing_and_gets_4xx(
+    hostile: tuple[LiveServer, str], tmp_path: Path
+) -> None:
+    server, _ = hostile
+    key_a, key_b = server.create_key("probe-a", "write"), server.create_key("probe-b", "write")
+    auth_a, auth_b = ({"Authorization": f"Bearer {k}"} for k in (key_a, key_b))
+    with httpx.Client(base_url=server.url, timeout=120) as client:
+        x = np.random.default_rng(9).standard_normal(12_000).astype("<f4")
+        stored = client.post(
+            f"{QUERY}&fs_hz=12000",
+            content=x.tobytes(),
+            headers={**auth_a, "Content-Type": "application/octet-stream"},
+        )
+        assert stored.status_code == 201, stored.text
+        (blob,) = server.data_dir.joinpath("blobs").rglob(f"{stored.json()['id']}.npy")
+        for name, data, secret in _hdf5_probes(server, blob, tmp_path):
+            answer = client.post(
+                QUERY, content=data, headers={**auth_b, "Content-Type": "application/x-hdf5"}
+            )
+            assert 400 <= answer.status_code < 500, (name, answer.text[:300])
+            for start in range(0, max(1, len(secret) - 16), 16):
+                assert secret[start : start + 16] not in answer.content, name
+        listed = client.get("/v1/records", headers=auth_b).json()["items"]
+        assert listed == []
+        wav = (
+            b"RIFF" + (36 + 8).to_bytes(4, "little") + b"WAVEfmt " + (16).to_bytes(4, "little")
+            + (1).to_bytes(2, "little") + (65535).to_bytes(2, "little")
+            + (12000).to_bytes(4, "little") + (0).to_bytes(4, "little")
+            + (65534).to_bytes(2, "little") + (16).to_bytes(2, "little")
+            + b"data" + (8).to_bytes(4, "little") + b"\0" * 8
+        )  # fmt: skip
+        record_id = stored.json()["id"]
+        probes = [
+            ("wav 65535 channels", {"content": wav, "headers": {"Content-Type": "audio/wav"}}),
+            ("2 MB CSV line", {"content": b"x" * 2 * MIB, "headers": {"Content-Type": "text/csv"}}),
+            ("raw channel", {"content": x.tobytes(), "params": {"fs_hz": 12000, "channel": 1},
+                             "headers": {"Content-Type": "application/octet-stream"}}),
+            ("bearing NUL", {"content": x.tobytes(), "params": {"fs_hz": 12000, "bearing": "a\0"},
+                             "headers": {"Content-Type": "application/octet-stream"}}),
+        ]  # fmt: skip
+        for name, request in probes:
+            headers = {**auth_b, **request.pop("headers")}
+            params = {"bearing": BEARING, "rpm": 1797, **request.pop("params", {})}
+            answer = client.post("/v1/records", params=params, headers=headers, **request)
+            assert 400 <= answer.status_code < 500, (name, answer.text[:300])
+            assert len(answer.content) < 5000, name
+        for body in ({"load_n": "NaN"}, {"load_n": 2e8}):
+            answer = client.post(f"/v1/records/{record_id}/diagnoses", json=body, headers=auth_a)
+            assert answer.status_code == 422, answer.text
+        for name in (" ", "pump\x00"):
+            assert client.post("/v1/assets", json={"name": name}, headers=auth_a).status_code == 422
+    assert server.process is not None and server.process.poll() is None
+    assert "Traceback" not in server.log_text()

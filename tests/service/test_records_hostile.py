@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import json
+import struct
 import sys
 import zipfile
 from pathlib import Path
@@ -222,3 +223,109 @@ def test_a_validation_error_quotes_a_bounded_name(client, auth) -> None:
     response = client.post("/v1/assets", json={"name": "a", "x" * 100_000: 1}, headers=auth)
     assert response.status_code == 422
     assert len(response.content) < 5000
+
+
+# --- item: small validation faults ---------------------------------------------------------
+
+
+def _raw_record(client, auth) -> str:  # type: ignore[no-untyped-def]
+    x = np.random.default_rng(5).standard_normal(12_000).astype(np.float32)
+    response = _post(client, auth, x.tobytes(), "application/octet-stream", fs_hz=12000)
+    assert response.status_code == 201, response.text
+    return response.json()["id"]
+
+
+@pytest.mark.parametrize("load_n", ["NaN", 2e8, 0, -1])
+def test_load_n_has_one_rule_and_one_message(client, auth, load_n) -> None:
+    record_id = _raw_record(client, auth)
+    rerun = client.post(f"/v1/records/{record_id}/diagnoses", json={"load_n": load_n}, headers=auth)
+    upload = _post(
+        client,
+        auth,
+        np.zeros(12_000, dtype=np.float32).tobytes(),
+        "application/octet-stream",
+        fs_hz=12000,
+        load_n=load_n,
+    )
+    assert rerun.status_code == upload.status_code == 422, (rerun.text, upload.text)
+    assert rerun.json()["errors"][0]["msg"] == upload.json()["errors"][0]["msg"]
+
+
+def test_blank_names_are_422_everywhere(client, auth) -> None:
+    assert client.post("/v1/assets", json={"name": " "}, headers=auth).status_code == 422
+    response = _post(
+        client, auth, np.zeros(12_000, np.float32).tobytes(), "application/octet-stream",
+        fs_hz=12000, bearing=" ",
+    )  # fmt: skip
+    assert response.status_code == 422
+
+
+_GEOMETRY = {"n_balls": 9, "ball_diameter_mm": 7.94, "pitch_diameter_mm": 39.04}
+
+
+@pytest.mark.parametrize("name", ["pump\x00", "pump\x07", "a\nb"])
+def test_control_characters_in_names_are_422(client, auth, name: str) -> None:
+    assert client.post("/v1/assets", json={"name": name}, headers=auth).status_code == 422
+    asset = client.post("/v1/assets", json={"name": "pump"}, headers=auth).json()
+    point = {"name": name, "bearing": BEARING, "direction": "radial"}
+    assert (
+        client.post(f"/v1/assets/{asset['id']}/points", json=point, headers=auth).status_code == 422
+    )
+    bearing = {"name": name, **_GEOMETRY}
+    assert client.post("/v1/bearings", json=bearing, headers=auth).status_code == 422
+    described = {"name": "fan", "description": "a\x00b"}
+    assert client.post("/v1/assets", json=described, headers=auth).status_code == 422
+    response = _post(
+        client, auth, np.zeros(12_000, np.float32).tobytes(), "application/octet-stream",
+        fs_hz=12000, bearing=name,
+    )  # fmt: skip
+    assert response.status_code == 422, response.text
+
+
+def test_a_bearing_ref_with_nul_is_404(client, auth) -> None:
+    response = client.get("/v1/bearings/6205%00", headers=auth)
+    assert response.status_code == 404, response.text
+
+
+def test_a_bearing_named_with_a_slash_can_be_fetched_by_name(client, auth) -> None:
+    created = client.post("/v1/bearings", json={"name": "ACME 6205/C3", **_GEOMETRY}, headers=auth)
+    assert created.status_code == 201, created.text
+    for path in ("/v1/bearings/ACME%206205%2FC3", "/v1/bearings/ACME 6205/C3"):
+        response = client.get(path, headers=auth)
+        assert response.status_code == 200, (path, response.text)
+        assert response.json()["name"] == "ACME 6205/C3"
+
+
+def _wav(n_channels: int, bits: int, block: int) -> bytes:
+    fmt = struct.pack("<HHIIHH", 1, n_channels, 12000, 12000 * block, block, bits)
+    data = b"\0" * 24000
+    body = b"fmt " + struct.pack("<I", 16) + fmt + b"data" + struct.pack("<I", len(data)) + data
+    return b"RIFF" + struct.pack("<I", 4 + len(body)) + b"WAVE" + body
+
+
+@pytest.mark.parametrize(
+    ("n_channels", "bits", "block", "match"),
+    [
+        (65535, 16, 65534, "65535 channels of 16 bits"),
+        (1, 0, 2, "0 bits per sample"),
+        (1, 16, 0, "the header says 0"),
+        (0, 16, 2, "0 channels"),
+    ],
+)
+def test_a_wav_whose_fmt_chunk_disagrees_is_422(client, auth, n_channels, bits, block, match):  # type: ignore[no-untyped-def]
+    response = _post(client, auth, _wav(n_channels, bits, block), "audio/wav", channel="0")
+    assert response.status_code == 422, response.text
+    assert match in response.json()["detail"]
+
+
+@pytest.mark.parametrize(
+    ("content_type", "data"),
+    [
+        ("application/octet-stream", np.zeros(12_000, np.float32).tobytes()),
+        ("application/json", json.dumps({"samples": [0.0] * 12_000}).encode()),
+    ],
+)
+def test_channel_for_a_single_series_body_is_422(client, auth, content_type, data) -> None:
+    response = _post(client, auth, data, content_type, fs_hz=12000, channel="1")
+    assert response.status_code == 422, response.text
+    assert "leave channel out" in response.json()["detail"]

@@ -444,7 +444,7 @@ def test_rejects_malformed_wav(samples: np.ndarray) -> None:
         decode_samples(data[:38], content_type=WAV)
     with pytest.raises(ReaderError, match=r"wav: truncated file: the data chunk declares 16384"):
         decode_samples(data[:-100], content_type=WAV)
-    with pytest.raises(ReaderError, match=r"wav: bad fmt chunk \(0 channels"):
+    with pytest.raises(ReaderError, match=r"wav: bad fmt chunk: 0 channels"):
         decode_samples(data[:22] + b"\0\0" + data[24:], content_type=WAV)
     nan = samples.copy()
     nan[5] = np.nan
