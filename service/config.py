@@ -37,6 +37,23 @@ class Settings(BaseSettings):
         default=REPO_ROOT / "migrations", description="Alembic script directory."
     )
     log_level: str = Field(default="info", description="uvicorn / service log level.")
+    # connections: idle clients are kept, slow ones are not
+    keep_alive_s: int = Field(
+        default=75,
+        ge=1,
+        description="How long an idle kept-alive connection stays open, s: longer than "
+        "the clients and proxies in front keep theirs (60 s is common), so that the server "
+        "never closes a connection a client is about to reuse.",
+    )
+    header_timeout_s: float = Field(
+        default=30.0, gt=0, description="Longest a request head may take to arrive, s (408)."
+    )
+    body_timeout_s: float = Field(
+        default=60.0,
+        gt=0,
+        description="Longest a request body may send nothing, s (408 on uploads; the "
+        "connection is closed).",
+    )
     # records: limits and validation
     max_body_bytes: int = Field(
         default=256 * 1024 * 1024,
@@ -63,6 +80,15 @@ class Settings(BaseSettings):
     max_rpm: float = Field(default=60_000.0, gt=0, description="Highest shaft speed accepted, rpm.")
     max_fs_hz: float = Field(
         default=10_000_000.0, gt=0, description="Highest sampling rate accepted, Hz."
+    )
+    decoder_memory_bytes: int = Field(
+        default=2 * 1024**3,
+        ge=64 * 1024**2,
+        description="Memory a record's decoder process may use beyond its imports, bytes "
+        "(else 413); every format but raw and .npy is decoded in such a process.",
+    )
+    decoder_timeout_s: float = Field(
+        default=120.0, gt=0, description="Longest a record's decoding may take, s (else 413)."
     )
     diagnose_on_ingest: bool = Field(
         default=True,
