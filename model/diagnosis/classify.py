@@ -12,37 +12,27 @@ Pipeline
    for three combs (``select_bands``): outer = BPFO harmonics; inner = BPFI
    harmonics with +/- f_r sidebands; ball = 2 x BSF harmonics with +/- FTF
    sidebands. Each family keeps its most significant band.
-4. Decision on the families' false-alarm probabilities (corrected for the
-   search over slip, bands and families):
-
-   * a family counts only if its evidence does not rest on one line: with its
-     strongest line removed it must still be significant at ``ROBUST_P``;
-     lines on a shaft harmonic never count (``search_family``);
-   * a ball comb must rest on lines of its own: recomputed without the terms
-     that fall on a fitted race comb's terms (``_race_comb_explaining_ball``), it
-     must stay significant, or it counts as weak;
-   * none significant -> ``healthy``, unless a family failed only the
-     one-line check or the record holds fewer than
-     ``MIN_REVOLUTIONS_HEALTHY`` revolutions -> ``no_call`` (weak evidence);
-   * one family, or one family ahead of the next significant one by
-     ``MARGIN_DECADES`` -> that family; otherwise ``no_call`` (contradictory),
-     unless model matching separates the two (score ratio >= ``MATCH_RATIO``).
-5. Model matching (``model_matching=True``): the simulated signature library
-   for this bearing, speed and load (``signatures``), a match score per
-   hypothesis (``match.score_signatures``). Matching only breaks ties between
-   significant families; it never turns a healthy record faulty.
-6. Size (outer, inner, ball verdicts, with or without model matching): the
-   entry-to-exit delay on the verdict's band over the record's first passes
-   (``sizing.estimate_size``), or "smaller than X" below the record's resolution.
+4. Record quality (``model.signal.quality``): a failing flag -> ``no_call``.
+5. A family counts when it is significant (``FALSE_ALARM_PROBABILITY`` after
+   the search over slip, bands and families; shaft lines and their flanks score
+   as noise) and is not weak: it survives losing its strongest line and keeps
+   its carriers (``ROBUST_P``), beats its decoy combs (``DECOY_P``), rests on
+   lines of its own (ball, ``_race_comb_explaining_ball``) and can be told
+   from a shaft harmonic (``_indistinguishable``). None counts -> ``healthy``
+   (``no_call`` when a weak one was there, or fewer than
+   ``MIN_REVOLUTIONS_HEALTHY`` revolutions); one, or one ahead by
+   ``MARGIN_DECADES`` -> that family; else model matching decides (score
+   ratio >= ``MATCH_RATIO``) or ``no_call`` (contradictory).
+6. Model matching (``model_matching=True``): match scores per hypothesis from
+   the simulated signature library (``match.score_signatures``), reported as
+   shares that sum to 1.
+7. Size (outer, inner, ball verdicts): the entry-to-exit delay on the
+   verdict's band (``sizing.estimate_size``), or "smaller than X".
 
 Confidence
 ----------
-``(1 - p_win) * (1 - 10^-(s_win - s_next))`` with ``s = -log10 p``: the
-probability that the winning family is not a false alarm, times the
-likelihood-ratio style margin over the runner-up. For ``healthy``,
-``1 - 10^-(s_threshold - s_max)``: how far the strongest family is below the
-threshold. A monotone mapping of the detection statistics, checked on
-synthetic records only (not calibrated on real data).
+The probability that the verdict is right, from a logistic model fitted on a
+simulated bank (``model.diagnosis.calibration``); 0 for ``no_call``.
 """
 
 from __future__ import annotations
@@ -221,23 +211,15 @@ def diagnose(
         np.abs(raw.bins) ** 2, np.arange(raw.bins.size) * raw.resolution_hz, need_hz
     )
 
-    # The whitened record first (cepstral pre-whitening flattens the machine's
-    # discrete lines); the raw record only when no family counts there: strictly
-    # periodic impacts are discrete lines too, and the whitening flattens them with
-    # the machine's (the decoy test keeps the raw view's beats between machine
-    # lines from making a call).
-    def scan_of(blocks: Any) -> BandScan:
-        return scan_spectrum(
-            blocks,
-            families=specs,
-            shaft_speed_hz=fr,
-            slip_tolerance=tol,
-            duration_s=x.n_samples / fs,
-        )
-
+    # Only the whitened record: the raw one's discrete machine lines beat with each
+    # other into envelope lines (searched as a second view when the whitened one
+    # showed nothing that counts, it turned outer-race records into confident inner
+    # calls), so strictly periodic impacts, discrete lines too, are a known limit.
     whitened = map(whitened_spectrum, prepended(raw, raws))
     del raw  # freed once the scan has moved past the first block
-    scan = scan_of(whitened)
+    scan = scan_spectrum(
+        whitened, families=specs, shaft_speed_hz=fr, slip_tolerance=tol, duration_s=x.n_samples / fs
+    )
     quality = monitor.result()
     x.observers.remove(monitor)
     if energy_share < LOW_BAND_ENERGY_SHARE and quality.ok:
@@ -245,15 +227,6 @@ def diagnose(
     if not speed.refined:
         quality = quality.with_flag("speed_unconfirmed")
     view = _weigh(scan, specs, fr, tol)
-    if quality.ok and not any(f not in view.weak for f in view.counted):
-        _n, raw_blocks = record_blocks(
-            x, fs_hz=fs, shaft_speed_hz=nominal_hz, max_samples=MAX_BLOCK_SAMPLES
-        )
-        raw_scan = scan_of(raw_blocks)
-        raw_view = _weigh(raw_scan, specs, fr, tol)
-        if any(f not in raw_view.weak for f in raw_view.counted):
-            notes.append("the raw record's envelope holds what the whitened one does not")
-            scan, view = raw_scan, raw_view
     evidence, sig, weak, decoy_p = scan.evidence, view.sig, view.weak, view.decoy_p
     blind = _indistinguishable(specs, speed, tol, scan.segment_s)
     for family, fit in scan.fits.items():
@@ -389,8 +362,8 @@ def _unscanned(
     )
 
 
-# Views of the record searched (whitened, raw): the Bonferroni correction counts them.
-_N_VIEWS = 2
+# Views of the record searched (the whitened one): the Bonferroni correction counts them.
+_N_VIEWS = 1
 
 
 @dataclass(frozen=True)
