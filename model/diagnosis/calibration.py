@@ -34,8 +34,8 @@ FAULT_LABELS = ("outer", "inner", "ball")
 
 # Logistic coefficients (intercept first) over ``features``; fitted by
 # ``fit_calibration`` on ``make_bank(BANK_SEED, BANK_SIZE)``.
-FAULT_COEFFICIENTS = (-5.5721, -0.6857, 1.5676, -1.1349, -0.1413, 3.2452)
-HEALTHY_COEFFICIENTS = (1.1811, 0.0067, 1.0112, 0.5164)
+FAULT_COEFFICIENTS = (-4.5263, -0.8089, 1.6546, -0.79, -0.3618, 2.9301)
+HEALTHY_COEFFICIENTS = (2.196, 0.1869, 1.2879, -0.1158)
 
 
 def features(

@@ -65,7 +65,6 @@ from model.signal.evidence import (
     FamilyEvidence,
     carrier_log10_p,
     decoy_rank,
-    line_on_shaft_harmonic,
     log10_p_at,
     robust_log10_p,
 )
@@ -174,14 +173,16 @@ def diagnose(
     slowest = min(nominal_ff.bpfo_hz, nominal_ff.bpfi_hz, 2.0 * nominal_ff.bsf_hz)
     x.keep_head(math.ceil(sizing_span_s(slowest / (1.0 + SPEED_SEARCH_FRACTION)) * fs))
     monitor = QualityMonitor(fs_hz=fs)
-    dead = _dead_record(x, fs, monitor)
-    if dead is not None:
-        return _unscanned(dead, _nominal(nominal_hz, SPEED_SEARCH_FRACTION), nominal_ff, notes)
     x.observers.append(monitor)
     n_blocks, raws = record_blocks(
         x, fs_hz=fs, shaft_speed_hz=nominal_hz, max_samples=MAX_BLOCK_SAMPLES
     )
     raw = next(raws)
+    if set(monitor.result().flags) & _DEAD:
+        # nothing to analyse: read the rest for the sample checks, then say so
+        x.observers.remove(monitor)
+        dead = _dead_record(x, raw.n_samples, monitor)
+        return _unscanned(dead, _nominal(nominal_hz, SPEED_SEARCH_FRACTION), nominal_ff, notes)
     if n_blocks > 1:
         notes.append(
             f"long record analysed in {n_blocks} blocks of {raw.n_samples / fs:.1f} s, "
@@ -229,9 +230,8 @@ def diagnose(
     view = _weigh(scan, specs, fr, tol)
     evidence, sig, weak, decoy_p = scan.evidence, view.sig, view.weak, view.decoy_p
     blind = _indistinguishable(specs, speed, tol, scan.segment_s)
-    for family, fit in scan.fits.items():
-        on = line_on_shaft_harmonic(fit.nses, fault_hz=fit.fault_hz, slip_tolerance=tol)
-        if on is not None and family not in blind and sig[family] < _THRESHOLD:
+    for family, on in scan.on_shaft_hz.items():
+        if family not in blind and sig[family] < _THRESHOLD:
             blind[family] = (
                 f"the strongest line of its search window, at {on:.2f} Hz, sits on shaft "
                 f"harmonic {round(on / fr)}: this record cannot tell them apart, so that "
@@ -304,23 +304,18 @@ def _size(
     )
 
 
-# Flags of samples that no spectrum can be made of (checked before any FFT).
+# Flags of samples that no analysis can be made of (checked on the first block).
 _DEAD = frozenset({"flat_line", "dc_only", "extreme_values"})
 
 
-def _dead_record(x: RecordSource, fs: float, monitor: QualityMonitor) -> RecordQuality | None:
-    """The quality of a record whose first block is dead (every sample then read), or None.
+def _dead_record(x: RecordSource, start: int, monitor: QualityMonitor) -> RecordQuality:
+    """The quality of a dead record: samples from ``start`` on read through ``monitor``.
 
-    A flat, constant or overflowed record is told by its first block; it is read
-    whole through ``monitor`` (nothing else) so that its flags cover every sample.
+    A flat, constant or overflowed first block makes no spectrum worth analysing;
+    the rest is read once, for its checks only, so that the flags cover every sample.
     """
-    probe = QualityMonitor(fs_hz=fs)
-    first = min(x.n_samples, MAX_BLOCK_SAMPLES)
-    probe(x.block(0, first))
-    if not set(probe.result().flags) & _DEAD:
-        return None
-    for start in range(0, x.n_samples, MAX_BLOCK_SAMPLES):
-        monitor(x.block(start, min(start + MAX_BLOCK_SAMPLES, x.n_samples)))
+    for lo in range(start, x.n_samples, MAX_BLOCK_SAMPLES):
+        monitor(x.block(lo, min(lo + MAX_BLOCK_SAMPLES, x.n_samples)))
     return monitor.result()
 
 

@@ -29,6 +29,7 @@ from model.signal.evidence import (
     FamilyEvidence,
     _comb,
     comb_evidence,
+    line_on_shaft_harmonic,
     normalise_ses,
     without_shaft_lines,
 )
@@ -83,6 +84,10 @@ class BandScan:
         Averaging segment of the SES, s.
     fits : dict of str to CombFit
         Each family's fitted comb in its best band (with that band's spectrum).
+    on_shaft_hz : dict of str to float
+        Per family, where the strongest line of its search window sits on a shaft
+        harmonic's bins in some band (``line_on_shaft_harmonic``): the record cannot
+        tell that family from the shaft there.
     """
 
     kurtogram: Kurtogram
@@ -91,6 +96,7 @@ class BandScan:
     evidence: dict[str, FamilyEvidence]
     segment_s: float
     fits: dict[str, CombFit]
+    on_shaft_hz: dict[str, float]
 
 
 def required_band_hz(
@@ -231,10 +237,18 @@ def scan_spectrum(
     kurt /= n_blocks
     logp = np.zeros((len(bands), len(families)))
     best: dict[str, CombFit] = {}
+    on_shaft: dict[str, float] = {}
     for i, band_ses in enumerate(pooled):
         nses = normalise_ses(band_ses, max_frequency_hz=reach_of[i])
 
         nses = without_shaft_lines(nses, fr)
+        for fam in families:
+            if fam.family not in on_shaft:
+                hit = line_on_shaft_harmonic(
+                    nses, fault_hz=fam.fault_hz, shaft_speed_hz=fr, slip_tolerance=slip_tolerance
+                )
+                if hit is not None:
+                    on_shaft[fam.family] = hit
         for j, fam in enumerate(families):
             fit = _comb(
                 nses,
@@ -264,6 +278,7 @@ def scan_spectrum(
         evidence=evidence,
         segment_s=seg_s,
         fits=best,
+        on_shaft_hz=on_shaft,
     )
 
 

@@ -71,6 +71,9 @@ DETECTION_QUANTILE = 0.999
 _FLOOR_BINS = 41
 # Half-width, in bins, of the neighbourhood in which a line is "coincident".
 _COINCIDENCE_BINS = 1.0
+# A line on a shaft harmonic this many times above the other harmonics' median is
+# not explained by the shaft series (10 dB).
+_SHAFT_OUTLIER = 10.0
 # Decoy fundamentals span this range of multiples of the fault frequency.
 _DECOY_RANGE = (0.35, 2.5)
 # ... in geometric steps of 1 % (about 200 positions before the avoided ones).
@@ -546,26 +549,38 @@ def decoy_rank(
 
 
 def line_on_shaft_harmonic(
-    nses: NormalisedSES, *, fault_hz: float, slip_tolerance: float
+    nses: NormalisedSES, *, fault_hz: float, shaft_speed_hz: float, slip_tolerance: float
 ) -> float | None:
-    """Where the strongest line of a fault's search window sits on a shaft line, or None.
+    """Where a fault's search window holds a line the record cannot tell from a shaft line.
 
-    The window ``fault_hz (1 +/- slip_tolerance)``: when its strongest bin stands
-    out (above the detection threshold) and is one a shaft harmonic occupies, the
-    record holds a line there that may be the fault's or the shaft's, and the
-    family's absence from the comb search says nothing. Returns that bin, Hz.
+    The window ``fault_hz (1 +/- slip_tolerance)``: its strongest bin stands out
+    (above the detection threshold), is one a shaft harmonic occupies, and stands
+    ``_SHAFT_OUTLIER`` times above the median of the other shaft harmonics' lines.
+    A shaft series explains a line as strong as its other members; a line far
+    above them, on a harmonic's bins, may be the fault's or the shaft's. Returns
+    that bin, Hz, or None.
     """
     if nses.shaft_bins is None:
         return None
     df = nses.resolution_hz
+    n = nses.ratio.size
     lo = max(int(np.floor(fault_hz * (1 - slip_tolerance) / df)), 2)
-    hi = min(int(np.ceil(fault_hz * (1 + slip_tolerance) / df)) + 1, nses.ratio.size)
+    hi = min(int(np.ceil(fault_hz * (1 + slip_tolerance) / df)) + 1, n)
     if hi <= lo:
         return None
     j = lo + int(np.argmax(nses.ratio[lo:hi]))
-    if nses.shaft_bins[j] and nses.detected[j]:
-        return float(nses.frequency_hz[j])
-    return None
+    if not (nses.shaft_bins[j] and nses.detected[j]):
+        return None
+    m_here = round(float(nses.frequency_hz[j]) / shaft_speed_hz)
+    others = [
+        float(np.max(nses.ratio[max(c - 1, 0) : c + 2]))
+        for m in range(1, int(nses.frequency_hz[-1] / shaft_speed_hz) + 1)
+        if m != m_here and (c := round(m * shaft_speed_hz / df)) < n - 1
+    ]
+    typical = max(float(np.median(others)) if others else 1.0, 1.0)
+    if nses.ratio[j] < _SHAFT_OUTLIER * typical:
+        return None
+    return float(nses.frequency_hz[j])
 
 
 def comb_evidence(comb: CombFit) -> FamilyEvidence:
