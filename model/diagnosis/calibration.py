@@ -35,7 +35,7 @@ FAULT_LABELS = ("outer", "inner", "ball")
 # Logistic coefficients (intercept first) over ``features``; fitted by
 # ``fit_calibration`` on ``make_bank(BANK_SEED, BANK_SIZE)``.
 FAULT_COEFFICIENTS = (-4.5263, -0.8089, 1.6546, -0.79, -0.3618, 2.9301)
-HEALTHY_COEFFICIENTS = (2.196, 0.1869, 1.2879, -0.1158)
+HEALTHY_COEFFICIENTS = (1.6492, -0.1726, 6.92, 0.246)
 
 
 def features(
