@@ -238,9 +238,12 @@ def check_record(
     if not fs_hz <= settings.max_fs_hz:
         raise Unprocessable(f"fs_hz must be <= {settings.max_fs_hz:g} Hz, got {fs_hz:g}")
     if not settings.min_rpm <= rpm <= settings.max_rpm:
+        hint = ""
+        if settings.min_rpm <= rpm * 60.0 <= settings.max_rpm:
+            hint = f" (a speed in rev/s? {rpm:g} rev/s is {rpm * 60.0:g} rev/min)"
         raise Unprocessable(
             f"rpm must be in [{settings.min_rpm:g}, {settings.max_rpm:g}] "
-            f"(BCM_MIN_RPM, BCM_MAX_RPM), got {rpm:g}"
+            f"(BCM_MIN_RPM, BCM_MAX_RPM), got {rpm:g}{hint}"
         )
     duration_s = n_samples / fs_hz
     if duration_s < settings.min_record_s:

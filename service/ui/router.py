@@ -20,6 +20,7 @@ from pydantic import AwareDatetime
 
 from service.deps import SessionDep, SettingsDep, WorkerPoolDep
 from service.diagnoses import service as diagnoses_service
+from service.diagnoses.queue import QueueDep
 from service.errors import UnsupportedMediaType
 from service.records import service as records_service
 from service.records.schemas import RecordMetadata
@@ -308,6 +309,7 @@ def upload_record(
     session: SessionDep,
     settings: SettingsDep,
     pool: WorkerPoolDep,
+    queue: QueueDep,
     upload: Annotated[Upload, Depends(_console_upload)],
 ) -> dict[str, Any]:
     """Store and diagnose a record dropped on the upload page (a multipart form)."""
@@ -323,5 +325,6 @@ def upload_record(
         idempotency_key=None,
         settings=settings,
         pool=pool,
+        queue=queue,
     )
     return ingested.record.model_dump(mode="json")
