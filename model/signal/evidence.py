@@ -213,7 +213,7 @@ def normalise_ses(ses: AveragedSES, *, max_frequency_hz: float) -> NormalisedSES
     detected = ratio > detection_ratio(ses.dof)
     n_rate = max(min(int(f_max / df) + 1, n), 3)
     rate = max(float(detected[2:n_rate].mean()), 1.0 - DETECTION_QUANTILE)
-    score = np.minimum(-sstats.chi2.logsf(ratio * ses.dof, ses.dof), _MAX_SCORE)
+    score = np.minimum(-_chi2_logsf(ratio * ses.dof, ses.dof), _MAX_SCORE)
     score[:2] = 1.0
     return NormalisedSES(
         frequency_hz=ses.frequency_hz[:n],
@@ -225,6 +225,24 @@ def normalise_ses(ses: AveragedSES, *, max_frequency_hz: float) -> NormalisedSES
         band_hz=ses.band_hz,
         score=score,
     )
+
+
+def _chi2_logsf(x: np.ndarray, dof: float) -> np.ndarray:
+    """``ln P(X > x)`` for ``X ~ chi2(dof)``, elementwise, finite far in the tail.
+
+    ``Q(dof/2, x/2)`` (the regularised upper incomplete gamma function); where it
+    underflows, the leading term of its asymptotic expansion (as ``gamma_logsf``).
+    A direct ufunc: ``scipy.stats.chi2.logsf`` costs several times more per call.
+    """
+    a = 0.5 * dof
+    z = 0.5 * np.asarray(x, dtype=float)
+    q = special.gammaincc(a, z)
+    tiny = q <= 1e-300
+    out = np.log(np.where(tiny, 1.0, q))
+    if tiny.any():
+        zt = z[tiny]
+        out[tiny] = (a - 1.0) * np.log(zt) - zt - special.gammaln(a)
+    return out
 
 
 def without_shaft_lines(nses: NormalisedSES, shaft_speed_hz: float) -> NormalisedSES:

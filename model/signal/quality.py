@@ -223,8 +223,11 @@ def _count_spikes(x: np.ndarray) -> int:
     """Isolated one-sample outliers beyond ``SPIKE_SIGMAS`` robust deviations."""
     if x.size < 5:
         return 0
-    med = float(np.median(x))
-    sigma = 1.4826 * float(np.median(np.abs(x - med)))
+    # the robust level and scale from a regular subsample of about 16k samples:
+    # the same estimate within a few per cent, at a fraction of the cost
+    sub = x[:: max(x.size // 16384, 1)] if x.size > 16384 else x
+    med = float(np.median(sub))
+    sigma = 1.4826 * float(np.median(np.abs(sub - med)))
     if sigma <= 0:
         return 0
     d = np.abs(x - med)
