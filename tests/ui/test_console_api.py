@@ -35,7 +35,9 @@ def _record(client: TestClient, key: str, samples: np.ndarray, **params: Any) ->
 
 @pytest.fixture
 def stored(settings):  # type: ignore[no-untyped-def]
+    # stored only: neither the upload nor this process's queue diagnoses the record
     settings.diagnose_on_ingest = False
+    settings.diagnosis_queue = False
     return settings
 
 
