@@ -357,10 +357,6 @@ def _unscanned(
     )
 
 
-# Views of the record searched (the whitened one): the Bonferroni correction counts them.
-_N_VIEWS = 1
-
-
 @dataclass(frozen=True)
 class _View:
     """What one scan's families weigh: significance, the weak ones and why, decoy p."""
@@ -377,7 +373,7 @@ class _View:
 
 def _weigh(scan: BandScan, specs: tuple[FamilySpec, ...], fr: float, tol: float) -> _View:
     """Each family's significance over all searches, and why a significant one is weak."""
-    n_searches = len(specs) * _N_VIEWS
+    n_searches = len(specs)  # Bonferroni over the families as well
     evidence = scan.evidence
     sig = {f: max(-(ev.log10_p + math.log10(n_searches)), 0.0) for f, ev in evidence.items()}
     weak: dict[str, str] = {}

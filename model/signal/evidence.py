@@ -78,7 +78,6 @@ _SHAFT_OUTLIER = 10.0
 _DECOY_RANGE = (0.35, 2.5)
 # ... in geometric steps of 1 % (about 200 positions before the avoided ones).
 _DECOY_STEP = 0.01
-_DEBUG = False
 # Largest score of one bin (p = e^-700, just above the smallest double).
 _MAX_SCORE = 700.0
 
@@ -561,8 +560,6 @@ def decoy_rank(
             continue
         n_decoys += 1
         at_least += decoy <= own
-        if _DEBUG:
-            print("decoy", fit.family, round(float(c), 3), round(decoy, 1), round(own, 1))
     return (1.0 + at_least) / (1.0 + n_decoys), n_decoys
 
 
