@@ -330,6 +330,11 @@ def _nominal(nominal_hz: float, search_fraction: float) -> SpeedEstimate:
     )
 
 
+def _frequencies_hz(ff: Any) -> dict[str, float]:
+    """The ``fault_frequencies_hz`` field of a result."""
+    return {"ftf_hz": ff.ftf_hz, "bpfo_hz": ff.bpfo_hz, "bpfi_hz": ff.bpfi_hz, "bsf_hz": ff.bsf_hz}
+
+
 def _unscanned(
     quality: RecordQuality, speed: SpeedEstimate, ff: Any, notes: list[str]
 ) -> Diagnosis:
@@ -340,12 +345,7 @@ def _unscanned(
         confidence=0.0,
         shaft_speed_hz=speed.shaft_speed_hz,
         band_hz=(0.0, 0.0),
-        fault_frequencies_hz={
-            "ftf_hz": ff.ftf_hz,
-            "bpfo_hz": ff.bpfo_hz,
-            "bpfi_hz": ff.bpfi_hz,
-            "bsf_hz": ff.bsf_hz,
-        },
+        fault_frequencies_hz=_frequencies_hz(ff),
         evidence=(),
         signature_match={},
         size_mm=None,
@@ -586,12 +586,7 @@ def _assemble(
         confidence=float(np.clip(conf, 0.0, 1.0)),
         shaft_speed_hz=speed.shaft_speed_hz,
         band_hz=(float(band[0]), float(band[1])),
-        fault_frequencies_hz={
-            "ftf_hz": ff.ftf_hz,
-            "bpfo_hz": ff.bpfo_hz,
-            "bpfi_hz": ff.bpfi_hz,
-            "bsf_hz": ff.bsf_hz,
-        },
+        fault_frequencies_hz=_frequencies_hz(ff),
         evidence=evidence,
         signature_match=match_scores,
         size_mm=None if size is None else size.size_mm,
