@@ -300,9 +300,28 @@ def _warm_up_inputs(fmt: str) -> list[bytes]:
     return []
 
 
+# Every codec a decoder may meet: json.loads picks UTF-8/16/32 from the bytes, CSV falls
+# back to Latin-1. A codec is imported on first use, which the locked-down child cannot.
+_CODECS = (
+    "ascii",
+    "latin-1",
+    "utf-8",
+    "utf-8-sig",
+    "utf-16",
+    "utf-16-le",
+    "utf-16-be",
+    "utf-32",
+    "utf-32-le",
+    "utf-32-be",
+)
+
+
 def _warm_up(fmt: str) -> None:
     """Decode small files of ``fmt``, so that every module and library it needs is loaded."""
     from service.readers._dispatch import DECODERS
+
+    for codec in _CODECS:
+        "0".encode(codec).decode(codec)
 
     for data in _warm_up_inputs(fmt):
         with contextlib.suppress(ReaderError):  # the error paths load modules of their own

@@ -77,6 +77,16 @@ def test_every_whole_format_streams_from_its_child(rng) -> None:
         np.testing.assert_allclose(record.samples, samples, rtol=1e-12)
 
 
+@pytest.mark.parametrize("codec", ["utf-8-sig", "utf-16-le", "utf-16-be", "utf-32", "utf-16"])
+def test_json_in_any_encoding_json_accepts_decodes_in_the_child(codec) -> None:
+    # json.loads picks the codec from the bytes; a codec first imported after the lock-down
+    # found no file to import from (a 500 instead of the record)
+    body = '{"samples": [0.5, -1.0, 2.0], "fs_hz": 1000}'.encode(codec)
+    record = stream_samples(body, content_type="application/json").decode()
+    np.testing.assert_array_equal(record.samples, [0.5, -1.0, 2.0])
+    assert record.fs_hz == 1000.0
+
+
 def test_errors_raised_in_the_child_keep_their_type_and_message() -> None:
     with pytest.raises(ReaderError, match=r"csv: line 3, column 1: 'x', not a number"):
         stream_samples(b"1\n2\nx\n", content_type="text/csv")
