@@ -29,13 +29,17 @@ from model.bearing import BearingGeometry, fault_frequencies
 from model.errors import ParameterError
 
 BANK_SEED = 20261218
-BANK_SIZE = 400
+BANK_SIZE = 1000
 FAULT_LABELS = ("outer", "inner", "ball")
+# The penalty of a Gaussian prior of scale 2.5 on each coefficient (Gelman et al. 2008,
+# a weakly informative prior): it keeps a verdict kind that the bank separates almost
+# perfectly from getting coefficients, and confidences, without bound.
+PRIOR_RIDGE = 1.0 / 2.5**2
 
 # Logistic coefficients (intercept first) over ``features``; fitted by
 # ``fit_calibration`` on ``make_bank(BANK_SEED, BANK_SIZE)``.
-FAULT_COEFFICIENTS = (-4.5263, -0.8089, 1.6546, -0.79, -0.3618, 2.9301)
-HEALTHY_COEFFICIENTS = (1.6492, -0.1726, 6.92, 0.246)
+FAULT_COEFFICIENTS = (-0.3993, -0.8262, 1.1629, -0.3339, 0.0418, 0.9192)
+HEALTHY_COEFFICIENTS = (1.2698, -0.2982, 0.0957, -0.3528)
 
 
 def features(
@@ -102,7 +106,9 @@ def calibrated_confidence(
     return float(1.0 / (1.0 + math.exp(-float(np.clip(z @ w, -50, 50)))))
 
 
-def fit_calibration(x: np.ndarray, right: np.ndarray, *, ridge: float = 1e-3) -> np.ndarray:
+def fit_calibration(
+    x: np.ndarray, right: np.ndarray, *, ridge: float = PRIOR_RIDGE
+) -> np.ndarray:
     """Logistic-regression coefficients for P(right | x), by penalised maximum likelihood.
 
     Parameters
@@ -112,7 +118,14 @@ def fit_calibration(x: np.ndarray, right: np.ndarray, *, ridge: float = 1e-3) ->
     right : ndarray of bool, shape (n,)
         Whether each verdict was right.
     ridge : float
-        L2 penalty on the non-intercept coefficients (keeps a separable bank finite).
+        L2 penalty on the non-intercept coefficients: ``1 / scale**2`` of a Gaussian
+        prior (default ``PRIOR_RIDGE``).
+
+    References
+    ----------
+    Gelman, A., Jakulin, A., Pittau, M. G., Su, Y.-S. (2008). A weakly informative
+    default prior distribution for logistic and other regression models. Annals of
+    Applied Statistics 2(4), 1360-1383.
     """
     x = np.asarray(x, dtype=float)
     y = np.asarray(right, dtype=float)
@@ -148,6 +161,10 @@ class BankRecord:
 
 _FS_CHOICES_HZ = (12000.0, 25600.0, 48000.0, 51200.0)
 _CASES = ("clean", "shaft_lines", "mains_and_gear", "machine_lines", "knocks")
+# Fault power against the noise floor. The lower part of the range is below what any
+# envelope spectrum shows (an incipient fault, or one the machine masks): "healthy" must
+# be as confident as "no visible fault" is reliable, not more.
+_SNR_DB = (-35.0, 10.0)
 
 
 def _geometry(rng: np.random.Generator, near_integer: bool) -> BearingGeometry:
@@ -211,6 +228,11 @@ def _fault_train(
         t = t[t < duration]
         depth = float(rng.uniform(0.3, 1.0))
         amp = 1.0 + depth * np.cos(2 * np.pi * ff.ftf_hz * t + rng.uniform(0, 2 * np.pi))
+        # the ball's spin axis wanders, so its defect meets the races only in some cage
+        # turns (Smith & Randall 2015: ball faults are the least regular)
+        turn = np.floor(t * ff.ftf_hz).astype(int)
+        exposed = rng.random(int(turn.max(initial=0)) + 1) < rng.uniform(0.2, 1.0)
+        amp = amp * exposed[turn]
     amp = np.clip(amp, 0.0, None) * rng.uniform(0.7, 1.3, t.size)
     x = np.zeros(n)
     idx = np.rint(t * fs).astype(int)
@@ -263,7 +285,7 @@ def make_bank(seed: int, n_records: int) -> Iterator[BankRecord]:
 
     Each record draws a bearing (a third with a fault order within 3 % of a whole
     shaft order), a sampling rate, a length of 1-6 s, a speed of 300-3600 rpm,
-    a label (40 % healthy), an SNR of -15 to +10 dB, a machine case
+    a label (40 % healthy), an SNR in ``_SNR_DB``, a machine case
     (``_CASES``) and a nominal speed: within 1 % of the truth (70 %), 1-10 % off
     (20 %) or 30-60 % off (10 %).
     """
@@ -274,40 +296,39 @@ def make_bank(seed: int, n_records: int) -> Iterator[BankRecord]:
 def bank_record(seed: int, index: int) -> BankRecord:
     """Record ``index`` of the bank of ``seed`` (each drawn from its own stream)."""
     rng = np.random.default_rng([seed, index])
-    if True:
-        geometry = _geometry(rng, near_integer=bool(rng.random() < 1 / 3))
-        fs = float(rng.choice(_FS_CHOICES_HZ))
-        duration = float(rng.uniform(1.0, 6.0))
-        true_rpm = float(rng.uniform(300.0, 3600.0))
-        fr = true_rpm / 60.0
-        n = int(fs * duration)
-        label = str(rng.choice(["healthy", "healthy", "outer", "inner", "ball"]))
-        case = str(rng.choice(_CASES))
-        snr_db = float(rng.uniform(-15.0, 10.0))
-        noise = rng.standard_normal(n)
-        # coloured floor: white noise through a broad resonance plus white
-        f_res = float(rng.uniform(1000.0, 0.4 * fs))
-        noise = noise + 0.5 * np.convolve(noise, _ring(rng, fs, f_res, n))[:n] / 10.0
-        noise_power = float(np.mean(noise**2))
-        x = noise
-        if label != "healthy":
-            y = _fault_train(rng, label, geometry, fr, fs, n)
-            x = x + y * np.sqrt(noise_power * 10 ** (snr_db / 10) / max(np.mean(y**2), 1e-300))
-        x = x + _machine(rng, case, fr, fs, n, noise_power * float(rng.uniform(0.1, 3.0)))
-        u = rng.random()
-        if u < 0.7:
-            off = rng.uniform(-0.01, 0.01)
-        elif u < 0.9:
-            off = rng.choice([-1, 1]) * rng.uniform(0.01, 0.10)
-        else:
-            off = rng.choice([-1, 1]) * rng.uniform(0.30, 0.60)
-        return BankRecord(
-            samples=x.astype(np.float32),
-            fs_hz=fs,
-            geometry=geometry,
-            rpm=true_rpm * (1.0 + float(off)),
-            true_rpm=true_rpm,
-            label=label,
-            snr_db=snr_db,
-            case=case,
-        )
+    geometry = _geometry(rng, near_integer=bool(rng.random() < 1 / 3))
+    fs = float(rng.choice(_FS_CHOICES_HZ))
+    duration = float(rng.uniform(1.0, 6.0))
+    true_rpm = float(rng.uniform(300.0, 3600.0))
+    fr = true_rpm / 60.0
+    n = int(fs * duration)
+    label = str(rng.choice(["healthy", "healthy", "outer", "inner", "ball"]))
+    case = str(rng.choice(_CASES))
+    snr_db = float(rng.uniform(_SNR_DB[0], _SNR_DB[1]))
+    noise = rng.standard_normal(n)
+    # coloured floor: white noise through a broad resonance plus white
+    f_res = float(rng.uniform(1000.0, 0.4 * fs))
+    noise = noise + 0.5 * np.convolve(noise, _ring(rng, fs, f_res, n))[:n] / 10.0
+    noise_power = float(np.mean(noise**2))
+    x = noise
+    if label != "healthy":
+        y = _fault_train(rng, label, geometry, fr, fs, n)
+        x = x + y * np.sqrt(noise_power * 10 ** (snr_db / 10) / max(np.mean(y**2), 1e-300))
+    x = x + _machine(rng, case, fr, fs, n, noise_power * float(rng.uniform(0.1, 3.0)))
+    u = rng.random()
+    if u < 0.7:
+        off = rng.uniform(-0.01, 0.01)
+    elif u < 0.9:
+        off = rng.choice([-1, 1]) * rng.uniform(0.01, 0.10)
+    else:
+        off = rng.choice([-1, 1]) * rng.uniform(0.30, 0.60)
+    return BankRecord(
+        samples=x.astype(np.float32),
+        fs_hz=fs,
+        geometry=geometry,
+        rpm=true_rpm * (1.0 + float(off)),
+        true_rpm=true_rpm,
+        label=label,
+        snr_db=snr_db,
+        case=case,
+    )

@@ -27,6 +27,12 @@ def register(sub: Any) -> None:
     p.add_argument("--n", type=int, default=None, help="bank size (default BANK_SIZE)")
     p.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument(
+        "--save-rows", metavar="FILE.json", help="also write each bank record's diagnosis"
+    )
+    p.add_argument(
+        "--rows", metavar="FILE.json", help="fit on the diagnoses --save-rows wrote (no run)"
+    )
     p.set_defaults(func=_run)
 
 
@@ -50,6 +56,9 @@ def _diagnose_one(index_seed_n: tuple[int, int, int]) -> dict[str, Any]:
         "rpm_error": record.rpm / record.true_rpm - 1.0,
         "verdict": d.verdict,
         "significance": {k: v for k, v in d.significance.items() if k not in d.weak},
+        "all_significance": dict(d.significance),
+        "weak": sorted(d.weak),
+        "lines": [[e.family, e.harmonic, e.snr_db] for e in d.evidence],
         "decoy_p": _decoy_p(d),
         "speed_refined": d.speed_refined,
         "n_revolutions": len(record.samples) / record.fs_hz * d.shaft_speed_hz,
@@ -132,7 +141,14 @@ def _run(args: argparse.Namespace) -> int:
     if n < 1 or args.workers < 1:
         print("bearing-cm calibrate: --n and --workers must be >= 1", file=sys.stderr)
         return 2
-    rows = run_bank(seed, n, args.workers)
+    if args.rows:
+        with open(args.rows, encoding="utf-8") as f:
+            rows = json.load(f)
+    else:
+        rows = run_bank(seed, n, args.workers)
+    if args.save_rows:
+        with open(args.save_rows, "w", encoding="utf-8") as f:
+            json.dump(rows, f)
     result = {"seed": seed, **fit(rows)}
     if args.json:
         print(json.dumps(result, indent=2))

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 from bcm_synthetic import fault_orders_of, impulse_train_record
 
-from model.bearing import fault_frequencies, get_bearing
+from model.bearing import BearingGeometry, fault_frequencies, get_bearing
 from model.diagnosis import diagnose
 from model.diagnosis.calibration import (
+    _fault_train,
     bank_record,
     calibrated_confidence,
     fit_calibration,
@@ -257,6 +258,33 @@ def test_bank_spans_near_integer_orders_and_wrong_speeds() -> None:
     assert near >= 10
     assert any(abs(r.rpm / r.true_rpm - 1) > 0.25 for r in records)
     assert {r.label for r in records} == {"healthy", "outer", "inner", "ball"}
+    # faults from below what an envelope can show to well above the noise
+    snr = [r.snr_db for r in records if r.label != "healthy"]
+    assert min(snr) < -25.0 and max(snr) > 0.0
+
+
+@pytest.mark.parametrize("refined", [True, False])
+@pytest.mark.parametrize("revolutions", [20.0, 200.0, 2000.0])
+def test_finding_nothing_is_never_near_certain_health(refined, revolutions) -> None:
+    # the bank holds faults too weak to see, so "no fault found" cannot reach 0.9
+    c = calibrated_confidence(
+        "healthy", {"outer": 0.0, "inner": 0.0}, speed_refined=refined, n_revolutions=revolutions
+    )
+    assert 0.3 < c < 0.9
+
+
+def test_ball_defects_meet_the_races_only_in_some_cage_turns() -> None:
+    g = BearingGeometry(name="t", n_balls=9, ball_diameter_m=7.94e-3, pitch_diameter_m=39.04e-3)
+    rng = np.random.default_rng(0)
+    fs, n = 20000.0, 100000
+    x = _fault_train(rng, "ball", g, 25.0, fs, n)
+    ftf = fault_frequencies(g, shaft_speed_hz=25.0).ftf_hz
+    turn_s = 1.0 / ftf
+    energy = [
+        float(np.sum(x[int(k * turn_s * fs) : int((k + 1) * turn_s * fs)] ** 2))
+        for k in range(int(n / fs / turn_s))
+    ]
+    assert min(energy) < 0.05 * max(energy)
 
 
 def test_fit_calibration_recovers_a_known_logistic_model() -> None:
