@@ -155,6 +155,12 @@ class Settings(BaseSettings):
     webhook_timeout_s: float = Field(
         default=10.0, gt=0, description="How long a webhook POST may take, s."
     )
+    webhook_allow_local: bool = Field(
+        default=False,
+        description="Send webhooks to loopback and link-local addresses too (a receiver on "
+        "this host); refused by default, so that no client can make the server call itself "
+        "or a cloud metadata service.",
+    )
 
     @property
     def worker_count(self) -> int:

@@ -60,6 +60,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 base_s=settings.webhook_backoff_s,
                 max_s=settings.webhook_backoff_max_s,
                 timeout_s=settings.webhook_timeout_s,
+                allow_local=settings.webhook_allow_local,
             ),
             poll_s=settings.webhook_poll_s,
         )

@@ -25,6 +25,7 @@ from sqlalchemy import Engine, select, update
 from service.db import session_scope
 from service.orm.monitoring import WebhookDelivery, WebhookEndpoint
 from service.webhooks.signing import SIGNATURE_HEADER, sign
+from service.webhooks.targets import TargetRefused, check_target
 
 logger = logging.getLogger("bearing_cm.webhooks")
 
@@ -41,6 +42,7 @@ class RetryPolicy:
     max_s: float = 3600.0
     timeout_s: float = 10.0
     lease_s: float = 60.0
+    allow_local: bool = False  # send to loopback / link-local receivers too
 
     def delay_s(self, attempts: int, rng: random.Random) -> float:
         return min(self.base_s * 2.0 ** (attempts - 1), self.max_s) * (1.0 + 0.1 * rng.random())
@@ -72,8 +74,12 @@ def _claim(engine: Engine, now: datetime, policy: RetryPolicy) -> list[uuid.UUID
 
 
 def _send(
-    client: httpx.Client, url: str, secret: str, row: WebhookDelivery
+    client: httpx.Client, url: str, secret: str, row: WebhookDelivery, *, allow_local: bool
 ) -> tuple[int | None, str | None]:
+    try:  # again at each attempt: what the name resolves to may have changed
+        check_target(url, allow_local=allow_local, must_resolve=True)
+    except TargetRefused as exc:
+        return None, f"refused: {exc}"[:_ERROR_CHARS]
     body = json.dumps(row.payload, separators=(",", ":"), sort_keys=True).encode()
     headers = {
         "Content-Type": "application/json",
@@ -109,7 +115,7 @@ def deliver_due(
             if row is None or endpoint is None:
                 continue
             target = (endpoint.url, endpoint.secret)
-        status, error = _send(client, *target, row)
+        status, error = _send(client, *target, row, allow_local=policy.allow_local)
         with session_scope(engine) as session:
             row = session.get(WebhookDelivery, delivery_id)
             if row is None:  # its endpoint was deleted meanwhile

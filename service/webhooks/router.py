@@ -23,10 +23,16 @@ router = APIRouter(prefix="/webhooks", tags=["webhooks"], route_class=Transactio
     summary="Register a webhook",
 )
 def create_webhook(
-    payload: WebhookCreate, principal: WritePrincipal, session: SessionDep
+    payload: WebhookCreate, principal: WritePrincipal, session: SessionDep, settings: SettingsDep
 ) -> WebhookCreated:
-    """Register a URL; the answer holds its signing secret, shown only this once."""
-    return service.create_webhook(session, principal.org_id, payload)
+    """Register a URL; the answer holds its signing secret, shown only this once.
+
+    A URL that names this host or a link-local address (a cloud metadata service), as a
+    literal or through DNS, is refused with a 422.
+    """
+    return service.create_webhook(
+        session, principal.org_id, payload, allow_local=settings.webhook_allow_local
+    )
 
 
 @router.get("", response_model=WebhookList, summary="List webhooks")

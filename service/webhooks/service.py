@@ -8,7 +8,7 @@ import uuid
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from service.errors import NotFound
+from service.errors import NotFound, Unprocessable
 from service.orm.monitoring import WebhookDelivery, WebhookEndpoint
 from service.webhooks.schemas import (
     DeliveryRead,
@@ -16,6 +16,7 @@ from service.webhooks.schemas import (
     WebhookCreated,
     WebhookRead,
 )
+from service.webhooks.targets import TargetRefused, check_target
 
 _SECRET_PREFIX = "whsec_"
 
@@ -31,10 +32,17 @@ def _get(session: Session, org_id: uuid.UUID, endpoint_id: uuid.UUID) -> Webhook
     return endpoint
 
 
-def create_webhook(session: Session, org_id: uuid.UUID, payload: WebhookCreate) -> WebhookCreated:
+def create_webhook(
+    session: Session, org_id: uuid.UUID, payload: WebhookCreate, *, allow_local: bool
+) -> WebhookCreated:
+    url = str(payload.url)
+    try:
+        check_target(url, allow_local=allow_local, must_resolve=False)
+    except TargetRefused as exc:
+        raise Unprocessable(f"url: {exc}") from None
     endpoint = WebhookEndpoint(
         organization_id=org_id,
-        url=str(payload.url),
+        url=url,
         secret=_SECRET_PREFIX + secrets.token_urlsafe(32),
         description=payload.description,
     )

@@ -85,7 +85,7 @@ def owned(
             for name, alert_at in (("always", 0.0), ("never", 1e6))
         ]
         assert all(rule.status_code == 201 for rule in rules), [r.text for r in rules]
-        webhook = c.post("/v1/webhooks", json={"url": "http://127.0.0.1:9/"})
+        webhook = c.post("/v1/webhooks", json={"url": "http://receiver.invalid:9/"})
         assert webhook.status_code == 201, webhook.text
         record = c.post(
             "/v1/records",

@@ -61,7 +61,7 @@ def acme_objects(client, app, auth, write_key) -> dict[str, str]:  # type: ignor
         headers=auth,
         json={"name": "v", "metric": "kurtosis", "alert_at": 4.0},
     ).json()
-    webhook = client.post("/v1/webhooks", headers=auth, json={"url": "http://127.0.0.1:9/"})
+    webhook = client.post("/v1/webhooks", headers=auth, json={"url": "http://receiver.invalid:9/"})
     return {
         "bearing_ref": bearing["id"],
         "asset_id": asset["id"],

@@ -35,6 +35,7 @@ def settings(database_url: str, tmp_path: Path):  # type: ignore[no-untyped-def]
         webhook_backoff_s=0.1,
         webhook_backoff_max_s=0.4,
         webhook_timeout_s=2.0,
+        webhook_allow_local=True,  # the receiver runs on this host
     )
 
 
