@@ -6,7 +6,6 @@ import uuid
 from typing import Annotated
 
 from fastapi import APIRouter, Body, Query, Response, status
-from pydantic import AwareDatetime
 
 from service.alarms import service
 from service.alarms.repository import AlarmFilters
@@ -22,6 +21,7 @@ from service.alarms.schemas import (
 from service.auth.deps import ReadPrincipal, WritePrincipal
 from service.deps import SessionDep, SettingsDep
 from service.routing import TransactionRoute
+from service.timestamps import Instant
 
 router = APIRouter(tags=["alarms"], route_class=TransactionRoute)
 
@@ -77,11 +77,9 @@ def list_alarms(
         bool | None, Query(description="true: only acknowledged; false: only open.")
     ] = None,
     since: Annotated[
-        AwareDatetime | None, Query(description="Only changes at or after this time.")
+        Instant | None, Query(description="Only changes at or after this time.")
     ] = None,
-    until: Annotated[
-        AwareDatetime | None, Query(description="Only changes before this time.")
-    ] = None,
+    until: Annotated[Instant | None, Query(description="Only changes before this time.")] = None,
     cursor: Annotated[str | None, Query(description="next_cursor of the previous page.")] = None,
     limit: Annotated[int, Query(ge=1, description="Items per page.")] = 50,
 ) -> AlarmPage:

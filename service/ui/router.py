@@ -16,7 +16,6 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Depends, Form, Query, Request, Response, status
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, RedirectResponse
 from fastapi.staticfiles import StaticFiles
-from pydantic import AwareDatetime
 
 from service.deps import SessionDep, SettingsDep, WorkerPoolDep
 from service.diagnoses import service as diagnoses_service
@@ -26,6 +25,7 @@ from service.records import service as records_service
 from service.records.schemas import RecordMetadata
 from service.records.upload import Upload, receive_upload
 from service.routing import TransactionRoute
+from service.timestamps import Instant
 from service.ui import auth, service
 from service.ui.auth import ChangeSessionDep, ConsoleSessionDep, OptionalSessionDep
 from service.ui.plots import KINDS, MAX_COLUMNS, MIN_COLUMNS, Kind, SpectraCache
@@ -203,8 +203,8 @@ def get_trend(
     point_id: uuid.UUID,
     console: ConsoleSessionDep,
     session: SessionDep,
-    since: AwareDatetime | None = None,
-    until: AwareDatetime | None = None,
+    since: Instant | None = None,
+    until: Instant | None = None,
 ) -> dict[str, Any]:
     return service.point_trend(
         session, console.principal.org_id, point_id, since=since, until=until

@@ -116,7 +116,7 @@ def _npy() -> bytes:
 def test_rejects_since_and_until_outside_utc_on_every_listing(
     client, auth, point_id: str, when: str, bound: str
 ) -> None:
-    for path in ("/v1/records", "/v1/diagnoses", f"/v1/points/{point_id}/trend"):
+    for path in ("/v1/records", "/v1/diagnoses", f"/v1/points/{point_id}/trend", "/v1/alarms"):
         _range_problem(client.get(path, params={bound: when}, headers=auth))
 
 

@@ -308,3 +308,14 @@ def test_upload_through_the_console_stores_the_record(app, stored, client, noise
     assert 400 <= bad.status_code < 500 and "bearing" in bad.json()["detail"]
     found = client.get("/ui/api/bearings", params={"q": "6205"}).json()["items"]
     assert BEARING in [b["name"] for b in found]
+
+
+@pytest.mark.parametrize("when", ["0001-01-01T00:00:00+14:00", "9999-12-31T23:59:59-14:00"])
+def test_a_trend_range_outside_utc_is_a_422(app, client, when: str) -> None:
+    key = make_key(app, org="acme")
+    point_id = _point(client, key, "fan", "DE")
+    sign_in(client, key)
+    for bound in ("since", "until"):
+        response = client.get(f"/ui/api/points/{point_id}/trend", params={bound: when})
+        assert response.status_code == 422, response.text
+        assert "outside the accepted range" in response.text
