@@ -47,8 +47,8 @@ def _records(directory: Path) -> list[tuple[object, np.ndarray, float, float]]:
 
     out = []
     for spec in read_dataset(directory).records:
-        samples, fs_hz, rpm = decode_record(Path(spec.path).read_bytes(), spec)
-        out.append((spec, np.asarray(samples, dtype=float), fs_hz, rpm))
+        samples, settled = decode_record(Path(spec.path).read_bytes(), spec)
+        out.append((spec, np.asarray(samples, dtype=float), settled.fs_hz, settled.rpm))
     return out
 
 
@@ -136,7 +136,7 @@ from pathlib import Path
 sys.path.insert(0, sys.argv[1])
 from service.evaluation.dataset import read_dataset
 from service.evaluation.runner import decode_record
-from model.diagnosis import diagnose
+from service.settle import diagnose_settled
 
 specs = read_dataset(sys.argv[2]).records
 first = {}
@@ -145,9 +145,9 @@ for spec in specs:
         first.setdefault(spec.geometry.name, spec)
 times = []
 for spec in list(first.values())[:2] + [list(first.values())[0]] * 3:
-    x, fs, rpm = decode_record(Path(spec.path).read_bytes(), spec)
+    x, settled = decode_record(Path(spec.path).read_bytes(), spec)
     t0 = time.perf_counter()
-    diagnose(x, fs_hz=fs, geometry=spec.geometry, rpm=rpm, load_n=spec.load_n)
+    diagnose_settled(x, settled, model_matching=True)
     times.append(time.perf_counter() - t0)
 print(json.dumps(times))
 """

@@ -8,7 +8,6 @@ from typing import Any
 
 from fastapi import APIRouter, FastAPI
 
-from service import __doc__ as service_doc
 from service.alarms.router import router as alarms_router
 from service.assets.router import router as assets_router
 from service.auth.router import router as keys_router
@@ -31,6 +30,14 @@ from service.workers import WorkerPool
 
 API_VERSION = "0.1.0"
 
+_DESCRIPTION = (
+    "Condition monitoring of rolling-element bearings. POST an accelerometer record "
+    "taken on a bearing housing; bearing-cm stores it and diagnoses it (healthy, outer "
+    "race, inner race, ball, or no call) from its envelope spectrum and the fault "
+    "signatures a Hertzian model of the bearing predicts. Every route but /health takes "
+    "an API key: `Authorization: Bearer <key>`."
+)
+
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     """Build the bearing-cm API for ``settings`` (default: from the environment)."""
@@ -38,8 +45,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app = FastAPI(
         title="bearing-cm",
         version=API_VERSION,
-        description=(service_doc or "").strip()
-        + "\n\nCondition monitoring of rolling-element bearings.",
+        description=_DESCRIPTION,
         lifespan=_lifespan,
         docs_url=None,  # served by install_docs, without a CDN
         redoc_url=None,  # ReDoc would load from a CDN: left out

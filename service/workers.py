@@ -47,14 +47,14 @@ from typing import Any, TypeVar
 import numpy as np
 from sqlalchemy import Engine
 
-from model.bearing import BearingGeometry
-from model.diagnosis import ALGORITHM_VERSION, diagnose
+from model.diagnosis import ALGORITHM_VERSION
 from model.diagnosis import Diagnosis as ModelDiagnosis
 from model.signal.source import BlockSource
 from service.db import make_engine, session_scope
 from service.diagnoses.repository import SignatureLibraryStore
 from service.errors import ServiceUnavailable
 from service.malloc import give_back_memory
+from service.settle import Settled, diagnose_settled
 from service.storage.npy_blocks import NpyBlocks
 
 logger = logging.getLogger("bearing_cm.workers")
@@ -84,22 +84,13 @@ class DiagnosisTask:
     """One diagnosis: where the samples are and what ``diagnose`` needs besides them."""
 
     blob_path: str
-    fs_hz: float
-    geometry: BearingGeometry
-    rpm: float
-    load_n: float | None
+    inputs: Settled
     model_matching: bool
 
     def run(self, samples: np.ndarray | BlockSource, store: Any) -> ModelDiagnosis:
         """Diagnose ``samples`` (the blob's) with the signature libraries of ``store``."""
-        return diagnose(
-            samples,
-            fs_hz=self.fs_hz,
-            geometry=self.geometry,
-            rpm=self.rpm,
-            load_n=self.load_n,
-            model_matching=self.model_matching,
-            signature_store=store,
+        return diagnose_settled(
+            samples, self.inputs, model_matching=self.model_matching, signature_store=store
         )
 
 

@@ -11,7 +11,8 @@ from sqlalchemy.orm import Session
 
 from service.orm.diagnoses import Diagnosis
 from service.orm.monitoring import Alarm, AlarmRule
-from service.records.repository import Position, is_latest_diagnosis, keyset_page
+from service.paging import Position, keyset_page
+from service.records.repository import is_latest_diagnosis
 
 
 @dataclass(frozen=True)

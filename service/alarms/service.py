@@ -18,8 +18,7 @@ from service.assets.service import get_point
 from service.errors import NotFound, Unprocessable
 from service.orm.diagnoses import Diagnosis
 from service.orm.monitoring import Alarm, AlarmRule
-from service.records.repository import Position
-from service.records.service import decode_cursor, encode_cursor
+from service.paging import Position, decode_cursor, encode_cursor
 from service.webhooks.outbox import enqueue_event
 
 ALARM_CHANGED = "alarm.changed"

@@ -1,8 +1,9 @@
 """``bearing-cm diagnose FILE``: diagnose one record file (any format the API accepts).
 
-The rate comes from the file (npz ``fs``, the WAV header, a CSV time column, ...) unless
-``--fs-hz`` is given; ``--rpm`` is the nominal speed (else the file's). Prints the
-Diagnosis JSON (``--json``) or a short summary.
+The rate comes from the file (npz ``fs``, the WAV header, a CSV time column, ...) or
+``--fs-hz``, which must then agree with it; ``--rpm`` is the nominal speed (else the
+file's), and wins over the file's with a warning. Prints the Diagnosis JSON
+(``--json``) or a short summary.
 """
 
 from __future__ import annotations
@@ -19,22 +20,6 @@ if TYPE_CHECKING:
     from model.bearing import BearingGeometry
 
 _COMMAND = "diagnose"
-# Tolerated mismatch between --fs-hz and the file's own rate before a warning.
-_FS_MISMATCH = 1e-3
-
-
-def _choose(given: float | None, from_file: float | None, what: str, flag: str) -> float:
-    if given is not None:
-        if from_file is not None and abs(given - from_file) > _FS_MISMATCH * from_file:
-            print(
-                f"bearing-cm {_COMMAND}: warning: {flag} {given:g} overrides the file's "
-                f"{what} {from_file:g}",
-                file=sys.stderr,
-            )
-        return given
-    if from_file is None:
-        raise ValueError(f"the file gives no {what}: pass {flag}")
-    return from_file
 
 
 def _human(result: dict[str, Any], path: Path, fs_hz: float, n_samples: int) -> str:
@@ -125,12 +110,7 @@ def _geometry(args: argparse.Namespace) -> BearingGeometry:
 def _run(args: argparse.Namespace) -> int:
     from model.errors import ParameterError
     from service.readers import ReaderError, decode_samples
-
-    try:
-        from model.diagnosis import diagnose
-    except ImportError:  # the engine is not installed in this build
-        print(f"bearing-cm {_COMMAND}: the diagnosis engine is not available", file=sys.stderr)
-        return 1
+    from service.settle import Names, diagnose_settled, settle
 
     try:
         geometry = _geometry(args)
@@ -141,20 +121,27 @@ def _run(args: argparse.Namespace) -> int:
         return fail(_COMMAND, f"no such file: {path}")
     try:
         record = decode_samples(path, channel=args.channel, dtype=args.dtype)
-        fs_hz = _choose(args.fs_hz, record.fs_hz, "sampling rate", "--fs-hz")
-        rpm = _choose(args.rpm, record.rpm, "shaft speed", "--rpm")
-        result = diagnose(
-            record.samples,
-            fs_hz=fs_hz,
+        settled = settle(
+            fs_hz=args.fs_hz,
+            rpm=args.rpm,
+            file_fs_hz=record.fs_hz,
+            file_rpm=record.rpm,
             geometry=geometry,
-            rpm=rpm,
             load_n=args.load_n,
-            model_matching=not args.no_model_matching,
+            source=f"{record.source_format} file",
+            names=Names(fs_hz="--fs-hz", rpm="--rpm"),
+        )
+        for note in settled.notes:
+            print(f"bearing-cm {_COMMAND}: warning: {note}", file=sys.stderr)
+        result = diagnose_settled(
+            record.samples, settled, model_matching=not args.no_model_matching
         ).to_dict()
     except (ReaderError, ParameterError, ValueError) as exc:
         return fail(_COMMAND, str(exc))
     print(
-        json.dumps(result, indent=2) if args.json else _human(result, path, fs_hz, record.n_samples)
+        json.dumps(result, indent=2)
+        if args.json
+        else _human(result, path, settled.fs_hz, record.n_samples)
     )
     return 0
 

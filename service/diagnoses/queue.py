@@ -63,6 +63,7 @@ def run_claimed(
     pool: WorkerPool | None,
     record: Record | None = None,
     samples: np.ndarray | BlockSource | None = None,
+    context: diagnoses_service.RecordContext | None = None,
 ) -> tuple[str, Diagnosis | None]:
     """Diagnose the record of a held claim and settle its job in ``session``'s
     transaction (the caller commits); the job's status and the new diagnosis."""
@@ -76,7 +77,7 @@ def run_claimed(
         return "failed", None
     try:
         row = diagnoses_service.run_diagnosis(
-            session, record, settings=settings, pool=pool, samples=samples
+            session, record, settings=settings, pool=pool, samples=samples, context=context
         )
     except Unprocessable as exc:  # this record cannot be diagnosed: no retry
         session.rollback()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import uuid
+from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
@@ -12,7 +13,8 @@ from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.orm import Session
 
 from service.orm.diagnoses import Diagnosis, DiagnosisJob, SignatureLibraryEntry
-from service.records.repository import Position, is_latest_diagnosis, keyset_page
+from service.paging import Position, keyset_page
+from service.records.repository import is_latest_diagnosis
 
 
 @dataclass(frozen=True)
@@ -251,3 +253,33 @@ class SignatureLibraryStore:
     def count(self) -> int:
         """How many libraries are stored (for tests and operators)."""
         return self._session.scalar(select(func.count()).select_from(SignatureLibraryEntry)) or 0
+
+
+def latest_diagnoses(
+    session: Session, org_id: uuid.UUID, record_ids: Sequence[uuid.UUID]
+) -> dict[uuid.UUID, Diagnosis]:
+    """The latest diagnosis of each of ``record_ids`` that has one."""
+    if not record_ids:
+        return {}
+    rows = session.scalars(
+        select(Diagnosis).where(
+            Diagnosis.organization_id == org_id,
+            Diagnosis.record_id.in_(record_ids),
+            is_latest_diagnosis(),
+        )
+    )
+    return {row.record_id: row for row in rows}
+
+
+def job_statuses(
+    session: Session, org_id: uuid.UUID, record_ids: Sequence[uuid.UUID]
+) -> dict[uuid.UUID, str]:
+    """The diagnosis-queue status (pending, done, failed) of each of ``record_ids``."""
+    if not record_ids:
+        return {}
+    rows = session.execute(
+        select(DiagnosisJob.record_id, DiagnosisJob.status).where(
+            DiagnosisJob.organization_id == org_id, DiagnosisJob.record_id.in_(record_ids)
+        )
+    )
+    return {row.record_id: row.status for row in rows}

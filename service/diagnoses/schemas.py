@@ -1,4 +1,5 @@
-"""Request and response bodies of diagnoses and trends (docs/contracts.md, Diagnosis JSON)."""
+"""Request and response bodies of diagnoses and trends (docs/contracts.md, Diagnosis JSON),
+and of records with their latest diagnosis."""
 
 from __future__ import annotations
 
@@ -9,9 +10,11 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from service.fields import LoadN
+from service.records.schemas import RecordRead
 
 Verdict = Literal["healthy", "outer", "inner", "ball", "no_call"]
 LoadSource = Literal["request", "record", "point", "unknown"]
+DiagnosisStatus = Literal["done", "pending", "failed"]
 
 
 class EvidenceLineRead(BaseModel):
@@ -196,4 +199,26 @@ class TrendRead(BaseModel):
     items: list[TrendPoint] = Field(description="Oldest measurement first.")
     next_cursor: str | None = Field(
         description="Pass as cursor for the next (later) part; None at the end."
+    )
+
+
+class RecordWithDiagnosis(RecordRead):
+    """A record and its latest diagnosis."""
+
+    diagnosis_status: DiagnosisStatus = Field(
+        description="done: ``diagnosis`` holds the latest diagnosis; pending: queued or "
+        "running (a diagnosis that died is run again); failed: the diagnosis could not be "
+        "computed (the record is stored; a re-run may still diagnose it)."
+    )
+    diagnosis: DiagnosisRead | None = Field(
+        description="The latest diagnosis (as GET /v1/records/{id}/diagnosis gives it), or null."
+    )
+
+
+class RecordPage(BaseModel):
+    """One page of records, newest measurement first."""
+
+    items: list[RecordWithDiagnosis] = Field(description="The records of this page.")
+    next_cursor: str | None = Field(
+        description="Pass as ``cursor`` for the next page; null on the last page."
     )

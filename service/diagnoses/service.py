@@ -14,6 +14,7 @@ from datetime import UTC, datetime
 import numpy as np
 from sqlalchemy.orm import Session
 
+from model.bearing import BearingGeometry
 from model.diagnosis import ALGORITHM_VERSION
 from model.diagnosis import Diagnosis as ModelDiagnosis
 from model.errors import ModelError, ParameterError
@@ -29,9 +30,10 @@ from service.diagnoses.schemas import (
     DiagnosisPage,
     DiagnosisParameters,
     DiagnosisRead,
-    EvidenceLineRead,
+    DiagnosisStatus,
     Indicators,
-    QualityRead,
+    RecordPage,
+    RecordWithDiagnosis,
     TrendPoint,
     TrendRead,
 )
@@ -40,8 +42,12 @@ from service.levels import LEVEL_COLUMNS, blob_levels, blob_speed_hint, zone_for
 from service.orm.assets import Point
 from service.orm.diagnoses import Diagnosis
 from service.orm.records import Record
-from service.records.repository import Position
-from service.records.service import decode_cursor, encode_cursor, get_record
+from service.paging import Position, decode_cursor, encode_cursor
+from service.records import service as records_service
+from service.records.repository import RecordFilters
+from service.records.schemas import RecordRead
+from service.records.service import get_record
+from service.settle import Settled
 from service.storage import BlobStore
 from service.workers import DiagnosisTask, WorkerPool, run_call
 
@@ -52,24 +58,16 @@ class _Load:
     source: str
 
 
-def run_diagnosis(
-    session: Session,
-    record: Record,
-    *,
-    settings: Settings,
-    pool: WorkerPool | None,
-    load_n: float | None = None,
-    model_matching: bool = True,
-    samples: np.ndarray | BlockSource | None = None,
-) -> Diagnosis:
-    """Diagnose ``record`` from its stored samples and add the result as a new row.
+@dataclass(frozen=True)
+class RecordContext:
+    """What the diagnosis of a record needs beside its row: its bearing and its point."""
 
-    The load is ``load_n`` when given, else the record's, else its point's default, else
-    unknown (the signature library then spans several loads). With a ``pool``, a worker
-    process runs the diagnosis on the blob (raises ``WorkerFailed`` when it dies);
-    without, this thread does, on ``samples`` when given (the ingest path gives the blob
-    it has just stored read a block at a time, so that it is never loaded whole).
-    """
+    geometry: BearingGeometry
+    point: Point | None
+
+
+def record_context(session: Session, record: Record) -> RecordContext:
+    """The bearing geometry and the measurement point of a stored record."""
     geometry = geometry_for(
         session,
         record.organization_id,
@@ -81,13 +79,36 @@ def run_diagnosis(
         if record.point_id is not None
         else None
     )
+    return RecordContext(geometry=geometry, point=point)
+
+
+def run_diagnosis(
+    session: Session,
+    record: Record,
+    *,
+    settings: Settings,
+    pool: WorkerPool | None,
+    load_n: float | None = None,
+    model_matching: bool = True,
+    samples: np.ndarray | BlockSource | None = None,
+    context: RecordContext | None = None,
+) -> Diagnosis:
+    """Diagnose ``record`` from its stored samples and add the result as a new row.
+
+    The load is ``load_n`` when given, else the record's, else its point's default, else
+    unknown (the signature library then spans several loads). With a ``pool``, a worker
+    process runs the diagnosis on the blob (raises ``WorkerFailed`` when it dies);
+    without, this thread does, on ``samples`` when given (the ingest path gives the blob
+    it has just stored read a block at a time, so that it is never loaded whole).
+    ``context`` is the record's bearing and point when the caller has them (the ingest
+    path has just looked them up); otherwise they are looked up.
+    """
+    context = context or record_context(session, record)
+    geometry, point = context.geometry, context.point
     load = _load_of(record, point, load_n)
     task = DiagnosisTask(
         blob_path=str(BlobStore(settings.blob_dir).path(record.blob_key)),
-        fs_hz=record.fs_hz,
-        geometry=geometry,
-        rpm=record.rpm,
-        load_n=load.load_n,
+        inputs=Settled(fs_hz=record.fs_hz, rpm=record.rpm, geometry=geometry, load_n=load.load_n),
         model_matching=model_matching,
     )
     try:
@@ -137,6 +158,54 @@ def run_diagnosis(
     repository.add_diagnosis(session, row)
     on_new_diagnosis(session, row, read_diagnosis(row).model_dump(mode="json"))
     return row
+
+
+def with_diagnosis(
+    record: Record, diagnosis: Diagnosis | None, *, status: DiagnosisStatus | None = None
+) -> RecordWithDiagnosis:
+    """A record with its latest diagnosis (``status`` when it has none: pending, failed)."""
+    return RecordWithDiagnosis(
+        **RecordRead.model_validate(record).model_dump(),
+        diagnosis_status=status or ("done" if diagnosis is not None else "pending"),
+        diagnosis=read_diagnosis(diagnosis) if diagnosis is not None else None,
+    )
+
+
+def with_diagnoses(
+    session: Session, org_id: uuid.UUID, records: list[Record]
+) -> list[RecordWithDiagnosis]:
+    """``records`` with their latest diagnoses, or the state of their queued diagnosis."""
+    ids = [r.id for r in records]
+    latest = repository.latest_diagnoses(session, org_id, ids)
+    statuses = repository.job_statuses(session, org_id, ids)
+    reads = []
+    for r in records:
+        status = None if r.id in latest else statuses.get(r.id)
+        reads.append(with_diagnosis(r, latest.get(r.id), status=status))  # type: ignore[arg-type]
+    return reads
+
+
+def get_record_with_diagnosis(
+    session: Session, org_id: uuid.UUID, record_id: uuid.UUID
+) -> RecordWithDiagnosis:
+    """One record with its latest diagnosis; 404 for an unknown record."""
+    (read,) = with_diagnoses(session, org_id, [get_record(session, org_id, record_id)])
+    return read
+
+
+def list_records(
+    session: Session,
+    org_id: uuid.UUID,
+    filters: RecordFilters,
+    *,
+    cursor: str | None,
+    limit: int,
+) -> RecordPage:
+    """One page of records with their latest diagnoses, and the cursor of the next."""
+    page, next_cursor = records_service.list_records(
+        session, org_id, filters, cursor=cursor, limit=limit
+    )
+    return RecordPage(items=with_diagnoses(session, org_id, page), next_cursor=next_cursor)
 
 
 def read_samples(settings: Settings, record: Record) -> np.ndarray:
@@ -200,40 +269,42 @@ def _pair(low: float | None, high: float | None) -> tuple[float, float] | None:
     return (low, high) if low is not None and high is not None else None
 
 
+# The columns DiagnosisRead takes as stored; the rest of the engine's report is ``details``.
+_READ_COLUMNS = (
+    "id",
+    "record_id",
+    "point_id",
+    "asset_id",
+    "measured_at",
+    "created_at",
+    "verdict",
+    "confidence",
+    "size_mm",
+    "shaft_speed_hz",
+    "fault_frequencies_hz",
+    "evidence",
+    "signature_match",
+    "algorithm_version",
+    "parameters",
+)
+
+
 def read_diagnosis(row: Diagnosis) -> DiagnosisRead:
-    """The API form of a stored diagnosis."""
-    details = row.details or {}
-    return DiagnosisRead(
-        id=row.id,
-        record_id=row.record_id,
-        point_id=row.point_id,
-        asset_id=row.asset_id,
-        measured_at=row.measured_at,
-        created_at=row.created_at,
-        verdict=row.verdict,  # type: ignore[arg-type]
-        confidence=row.confidence,
-        size_mm=row.size_mm,
-        size_interval_mm=_pair(row.size_interval_low_mm, row.size_interval_high_mm),
-        shaft_speed_hz=row.shaft_speed_hz,
-        shaft_speed_uncertainty_hz=details.get("shaft_speed_uncertainty_hz"),
-        speed_refined=bool(details.get("speed_refined", False)),
-        band_hz=_pair(row.band_low_hz, row.band_high_hz),
-        fault_frequencies_hz=row.fault_frequencies_hz,
-        evidence=[EvidenceLineRead(**line) for line in row.evidence],
-        signature_match=row.signature_match,
-        significance=details.get("significance", {}),
-        size_basis=details.get("size_basis", ""),
-        size_resolution_mm=details.get("size_resolution_mm"),
-        size_below_resolution=bool(details.get("size_below_resolution") or False),
-        notes=details.get("notes", []),
-        quality=QualityRead(**details["quality"])
-        if "quality" in details
-        else QualityRead(ok=True, flags=[], message=""),
-        weak=details.get("weak", {}),
-        decoy_p=details.get("decoy_p", {}),
-        algorithm_version=row.algorithm_version,
-        parameters=DiagnosisParameters(**row.parameters),
-        indicators=_indicators(row),
+    """The API form of a stored diagnosis, the one every route returns.
+
+    Its columns, the pairs split into two columns, the levels, and the ``details`` the
+    engine reported beside them (a null there, or a key an older row lacks, is the
+    field's default).
+    """
+    details = {key: value for key, value in (row.details or {}).items() if value is not None}
+    return DiagnosisRead.model_validate(
+        {
+            **details,
+            **{name: getattr(row, name) for name in _READ_COLUMNS},
+            "size_interval_mm": _pair(row.size_interval_low_mm, row.size_interval_high_mm),
+            "band_hz": _pair(row.band_low_hz, row.band_high_hz),
+            "indicators": _indicators(row),
+        }
     )
 
 

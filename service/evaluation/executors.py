@@ -73,9 +73,9 @@ def run_on_dask(
     try:
         from dask.distributed import Client, LocalCluster
         from dask.distributed import as_completed as dask_completed
-    except ImportError as exc:  # pragma: no cover - dask is a declared dependency
+    except ImportError as exc:  # dask comes with the eval extra
         raise RuntimeError(
-            "--dask needs dask[distributed]: pip install 'dask[distributed]'"
+            "--dask needs dask[distributed]: pip install 'bearing-cm[eval]'"
         ) from exc
 
     cluster = None

@@ -8,14 +8,15 @@
 from __future__ import annotations
 
 import hashlib
-import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path, PurePath
 from typing import Any
 
-from model.bearing import BearingGeometry
 from service.evaluation.dataset import RecordSpec
+from service.evaluation.signature_store import DirectorySignatureStore
+from service.readers import decode_samples
+from service.settle import Names, Settled, diagnose_settled, settle
 
 # Media types of the self-describing formats (service/readers), by file extension.
 CONTENT_TYPES = {
@@ -26,6 +27,9 @@ CONTENT_TYPES = {
     ".csv": "text/csv",
     ".mat": "application/x-matlab-data",
 }
+
+# how a manifest gives fs and speed, for the messages
+_MANIFEST_NAMES = Names(fs_hz="the manifest's fs", rpm="the manifest's rpm")
 
 # Diagnosis fields kept beside the contract's record fields (the report shows them).
 DIAGNOSIS_EXTRAS = (
@@ -135,19 +139,18 @@ def run_task(task: RecordTask) -> RecordResult:
     """Decode and diagnose one record; any failure becomes the result's ``error``."""
     spec = task.spec
     try:
-        samples, fs_hz, rpm = decode_record(task.read_bytes(), spec)
-        diagnosis = _diagnose(
-            samples,
-            fs_hz=fs_hz,
-            geometry=spec.geometry,
-            rpm=rpm,
-            load_n=spec.load_n,
-            model_matching=task.model_matching,
-            signature_dir=task.signature_dir,
+        samples, settled = decode_record(task.read_bytes(), spec)
+        store = (
+            DirectorySignatureStore(task.signature_dir) if task.signature_dir is not None else None
         )
+        diagnosis = diagnose_settled(
+            samples, settled, model_matching=task.model_matching, signature_store=store
+        ).to_dict()
     except Exception as exc:  # one record's failure must not end the run
         return error_result(task, f"{type(exc).__name__}: {exc}")
-    return result_from_diagnosis(task, diagnosis, fs_hz=fs_hz, rpm=rpm)
+    if settled.notes:  # the manifest's speed over the file's: said where the record is
+        diagnosis["notes"] = [*settled.notes, *diagnosis.get("notes", [])]
+    return result_from_diagnosis(task, diagnosis, fs_hz=settled.fs_hz, rpm=settled.rpm)
 
 
 def result_from_diagnosis(
@@ -193,73 +196,28 @@ def error_result(task: RecordTask, error: str) -> RecordResult:
     )
 
 
-def decode_record(data: bytes, spec: RecordSpec) -> tuple[Any, float, float]:
-    """Samples, fs (Hz) and rpm of a record: the manifest's values first, then the file's."""
-    samples, file_fs, file_rpm = _decode(data, spec)
-    fs_hz = spec.fs_hz if spec.fs_hz is not None else file_fs
-    rpm = spec.rpm if spec.rpm is not None else file_rpm
-    if fs_hz is None:
-        raise ValueError("no sampling rate: neither the manifest's fs nor the file gives one")
-    if rpm is None:
-        raise ValueError("no speed: neither the manifest's rpm nor the file gives one")
-    return samples, float(fs_hz), float(rpm)
-
-
-def _decode(data: bytes, spec: RecordSpec) -> tuple[Any, float | None, float | None]:
-    try:
-        from service.readers import decode_samples
-    except ImportError:  # the readers package is optional here: npz is read directly
-        return _decode_npz(data)
-    # The same content type the server mode sends, so both decode the bytes alike.
+def decode_record(data: bytes, spec: RecordSpec) -> tuple[Any, Settled]:
+    """Samples of a record and its settled inputs: the manifest's fs and rpm checked
+    against the file's as an upload's are (``service.settle``)."""
+    # the same content type the server mode sends, so both decode the bytes alike
     name = PurePath(spec.file).name
     decoded = decode_samples(data, content_type=content_type_for(name), filename=name)
-    return decoded.samples, decoded.fs_hz, decoded.rpm
+    settled = settle(
+        fs_hz=spec.fs_hz,
+        rpm=spec.rpm,
+        file_fs_hz=decoded.fs_hz,
+        file_rpm=decoded.rpm,
+        geometry=spec.geometry,
+        load_n=spec.load_n,
+        source=f"{decoded.source_format} file",
+        names=_MANIFEST_NAMES,
+    )
+    return decoded.samples, settled
 
 
 def content_type_for(filename: str) -> str:
     """Media type of a record file, from its extension (octet-stream: raw float32)."""
     return CONTENT_TYPES.get(PurePath(filename).suffix.lower(), "application/octet-stream")
-
-
-def _decode_npz(data: bytes) -> tuple[Any, float | None, float | None]:
-    import numpy as np
-
-    with np.load(io.BytesIO(data), allow_pickle=False) as archive:
-        samples = np.asarray(archive["signal"], dtype=np.float64).ravel()
-        fs = float(archive["fs"]) if "fs" in archive.files else None
-        rpm = float(archive["rpm"]) if "rpm" in archive.files else None
-    return samples, fs, rpm
-
-
-def _diagnose(
-    samples: Any,
-    *,
-    fs_hz: float,
-    geometry: BearingGeometry,
-    rpm: float,
-    load_n: float | None,
-    model_matching: bool,
-    signature_dir: str | None = None,
-) -> dict[str, Any]:
-    try:
-        from model.diagnosis import diagnose
-    except ImportError:  # before model.diagnosis lists it
-        from model.diagnosis.classify import diagnose
-
-    store = None
-    if signature_dir is not None:
-        from service.evaluation.signature_store import DirectorySignatureStore
-
-        store = DirectorySignatureStore(signature_dir)
-    return diagnose(
-        samples,
-        fs_hz=fs_hz,
-        geometry=geometry,
-        rpm=rpm,
-        load_n=load_n,
-        model_matching=model_matching,
-        signature_store=store,
-    ).to_dict()
 
 
 def _float_or_none(value: Any) -> float | None:

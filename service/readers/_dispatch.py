@@ -7,7 +7,7 @@ from functools import partial
 from pathlib import PurePath
 from typing import Any, TypeVar
 
-from service.readers import _csv, _isolated, _json, _mat, _npy, _raw, _wav
+from service.readers import _isolated, _mat, _npy, _raw, _wav
 from service.readers._base import (
     DecodedRecord,
     Input,
@@ -16,20 +16,10 @@ from service.readers._base import (
     StreamedRecord,
     UnsupportedFormat,
 )
+from service.readers._decoders import DECODERS
 
-Decoder = Callable[..., DecodedRecord]
 Streamer = Callable[..., StreamedRecord]
 R = TypeVar("R", DecodedRecord, StreamedRecord)
-
-DECODERS: dict[str, Decoder] = {
-    "raw": _raw.decode_raw,
-    "npy": _npy.decode_npy,
-    "npz": _npy.decode_npz,
-    "wav": _wav.decode_wav,
-    "csv": _csv.decode_csv,
-    "mat": _mat.decode_mat,
-    "json": _json.decode_json,
-}
 
 
 def _decoded_isolated(fmt: str) -> Streamer:

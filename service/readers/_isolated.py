@@ -34,6 +34,7 @@ import sys
 import tempfile
 import threading
 import weakref
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -60,7 +61,7 @@ _NOBODY = 65534
 _PR_SET_NO_NEW_PRIVS = 38
 _FLOAT64 = np.dtype("<f8")
 
-_CHILD_MAIN = "import sys; from service.readers._isolated import main; sys.exit(main(sys.argv[1:]))"
+_CHILD_MAIN = "import sys; from service.readers._child import main; sys.exit(main(sys.argv[1:]))"
 # True in the child: the decoders run here instead of starting another child.
 INSIDE = False
 
@@ -316,16 +317,14 @@ _CODECS = (
 )
 
 
-def _warm_up(fmt: str) -> None:
+def _warm_up(fmt: str, decoders: Mapping[str, Callable[..., DecodedRecord]]) -> None:
     """Decode small files of ``fmt``, so that every module and library it needs is loaded."""
-    from service.readers._dispatch import DECODERS
-
     for codec in _CODECS:
         "0".encode(codec).decode(codec)
 
     for data in _warm_up_inputs(fmt):
         with contextlib.suppress(ReaderError):  # the error paths load modules of their own
-            DECODERS[fmt](Input(data=data), dtype=None, channel=None, max_samples=None)
+            decoders[fmt](Input(data=data), dtype=None, channel=None, max_samples=None)
     if fmt == "mat":
         import h5py
 
@@ -370,14 +369,15 @@ def _read_exactly(stream: BinaryIO, n: int) -> bytes:
     return bytes(buffer[:got]) if got < n else bytes(buffer)
 
 
-def _serve(stdin: BinaryIO, stdout: BinaryIO) -> None:
+def _serve(
+    stdin: BinaryIO, stdout: BinaryIO, decoders: Mapping[str, Callable[..., DecodedRecord]]
+) -> None:
     from service.readers._base import UnsupportedFormat
-    from service.readers._dispatch import DECODERS
 
     request = json.loads(stdin.readline(_MAX_REPLY_LINE))
     data = _read_exactly(stdin, int(request["size"]))
     try:
-        record: DecodedRecord = DECODERS[request["fmt"]](
+        record: DecodedRecord = decoders[request["fmt"]](
             Input(data=data),
             dtype=request["dtype"],
             channel=request["channel"],
@@ -432,16 +432,16 @@ def _serve(stdin: BinaryIO, stdout: BinaryIO) -> None:
     stdout.flush()
 
 
-def main(argv: list[str]) -> int:
+def main(argv: list[str], decoders: Mapping[str, Callable[..., DecodedRecord]]) -> int:
     """The child: warm up, lock down, decode the one record of stdin to stdout."""
     global INSIDE
     INSIDE = True
     fmt, memory_bytes, cpu_s = argv[0], int(argv[1]), int(argv[2])
     stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
-    _warm_up(fmt)
+    _warm_up(fmt, decoders)
     lock_down(memory_bytes, cpu_s)
     try:
-        _serve(stdin, stdout)  # type: ignore[arg-type]
+        _serve(stdin, stdout, decoders)  # type: ignore[arg-type]
     except MemoryError:
         with contextlib.suppress(Exception):
             _reply(stdout, {"error": "memory"})  # type: ignore[arg-type]

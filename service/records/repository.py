@@ -1,19 +1,18 @@
-"""Queries over records: look-ups scoped to an organization, the latest diagnosis of each
-record, and keyset pages ordered by ``(measured_at, id)``, newest first."""
+"""Queries over records: look-ups scoped to an organization, and keyset pages ordered by
+``(measured_at, id)``, newest first."""
 
 from __future__ import annotations
 
 import uuid
-from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime
-from typing import Any
 
-from sqlalchemy import ColumnElement, Select, and_, exists, or_, select
+from sqlalchemy import ColumnElement, and_, exists, or_, select
 from sqlalchemy.orm import Session, aliased
 
-from service.orm.diagnoses import Diagnosis, DiagnosisJob
+from service.orm.diagnoses import Diagnosis
 from service.orm.records import Record
+from service.paging import Position, keyset_page
 
 
 @dataclass(frozen=True)
@@ -25,43 +24,6 @@ class RecordFilters:
     since: datetime | None = None
     until: datetime | None = None
     verdict: str | None = None
-
-
-@dataclass(frozen=True)
-class Position:
-    """Sort key of the last record of a page."""
-
-    measured_at: datetime
-    id: uuid.UUID
-
-
-def keyset_page(
-    query: Select[Any],
-    measured_at: Any,
-    id_: Any,
-    after: Position | None,
-    *,
-    newest_first: bool = True,
-) -> Select[Any]:
-    """Order ``query`` by ``(measured_at, id)`` and keep the rows strictly after ``after``.
-
-    Keyset (not offset) paging: a page never repeats or skips rows inserted meanwhile.
-    """
-    if after is not None:
-        if newest_first:
-            beyond = or_(
-                measured_at < after.measured_at,
-                and_(measured_at == after.measured_at, id_ < after.id),
-            )
-        else:
-            beyond = or_(
-                measured_at > after.measured_at,
-                and_(measured_at == after.measured_at, id_ > after.id),
-            )
-        query = query.where(beyond)
-    if newest_first:
-        return query.order_by(measured_at.desc(), id_.desc())
-    return query.order_by(measured_at.asc(), id_.asc())
 
 
 def add_record(session: Session, record: Record) -> Record:
@@ -97,36 +59,6 @@ def is_latest_diagnosis() -> ColumnElement[bool]:
             ),
         )
     )
-
-
-def latest_diagnoses(
-    session: Session, org_id: uuid.UUID, record_ids: Sequence[uuid.UUID]
-) -> dict[uuid.UUID, Diagnosis]:
-    """The latest diagnosis of each of ``record_ids`` that has one."""
-    if not record_ids:
-        return {}
-    rows = session.scalars(
-        select(Diagnosis).where(
-            Diagnosis.organization_id == org_id,
-            Diagnosis.record_id.in_(record_ids),
-            is_latest_diagnosis(),
-        )
-    )
-    return {row.record_id: row for row in rows}
-
-
-def job_statuses(
-    session: Session, org_id: uuid.UUID, record_ids: Sequence[uuid.UUID]
-) -> dict[uuid.UUID, str]:
-    """The diagnosis-queue status (pending, done, failed) of each of ``record_ids``."""
-    if not record_ids:
-        return {}
-    rows = session.execute(
-        select(DiagnosisJob.record_id, DiagnosisJob.status).where(
-            DiagnosisJob.organization_id == org_id, DiagnosisJob.record_id.in_(record_ids)
-        )
-    )
-    return {row.record_id: row.status for row in rows}
 
 
 def list_records(

@@ -10,11 +10,14 @@ from fastapi.responses import FileResponse
 
 from service.auth.deps import ReadPrincipal, WritePrincipal
 from service.deps import SessionDep, SettingsDep, WorkerPoolDep
+from service.diagnoses import service as diagnoses_service
 from service.diagnoses.queue import QueueDep
+from service.diagnoses.schemas import RecordPage, RecordWithDiagnosis
+from service.ingest import ingest_record
 from service.problems import problem_responses
 from service.records import service
 from service.records.repository import RecordFilters
-from service.records.schemas import RecordMetadata, RecordPage, RecordWithDiagnosis
+from service.records.schemas import RecordMetadata
 from service.records.upload import UploadDep
 from service.routing import TransactionRoute
 from service.timestamps import Instant
@@ -84,7 +87,7 @@ def create_record(
     ] = None,
 ) -> RecordWithDiagnosis:
     """Store a record durably and return it with its diagnosis."""
-    ingested = service.ingest_record(
+    ingested = ingest_record(
         session,
         org_id=principal.org_id,
         upload=upload,
@@ -125,14 +128,13 @@ def list_records(
     filters = RecordFilters(
         point_id=point_id, asset_id=asset_id, since=since, until=until, verdict=verdict
     )
-    items, next_cursor = service.list_records(
+    return diagnoses_service.list_records(
         session,
         principal.org_id,
         filters,
         cursor=cursor,
         limit=min(limit, settings.max_page_size),
     )
-    return RecordPage(items=items, next_cursor=next_cursor)
 
 
 @router.get("/{record_id}", response_model=RecordWithDiagnosis, summary="Get a record")
@@ -140,7 +142,7 @@ def get_record(
     record_id: uuid.UUID, principal: ReadPrincipal, session: SessionDep
 ) -> RecordWithDiagnosis:
     """One record with its latest diagnosis."""
-    return service.get_record_with_diagnosis(session, principal.org_id, record_id)
+    return diagnoses_service.get_record_with_diagnosis(session, principal.org_id, record_id)
 
 
 @router.get(

@@ -4,16 +4,15 @@ from __future__ import annotations
 
 import uuid
 from datetime import datetime
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, AliasChoices, BaseModel, ConfigDict, Field
 
 from service.fields import LoadN, Name, no_control_characters
 from service.timestamps import Instant
 
 Units = Literal["g", "m/s^2"]
 RawDtype = Literal["float32", "float64"]
-DiagnosisStatus = Literal["done", "pending", "failed"]
 
 
 class RecordMetadata(BaseModel):
@@ -63,10 +62,14 @@ class RecordMetadata(BaseModel):
 class RecordRead(BaseModel):
     """A stored record (its samples: ``GET /v1/records/{id}/samples``)."""
 
+    model_config = ConfigDict(from_attributes=True)
+
     id: uuid.UUID = Field(description="Record id.")
     point_id: uuid.UUID | None = Field(description="Measurement point, if any.")
     asset_id: uuid.UUID | None = Field(description="Asset of the point, if any.")
-    bearing: str = Field(description="Name of the bearing.")
+    bearing: str = Field(
+        validation_alias=AliasChoices("bearing", "bearing_name"), description="Name of the bearing."
+    )
     bearing_id: uuid.UUID | None = Field(
         description="Id of the organization bearing; null for a catalogue bearing."
     )
@@ -79,26 +82,7 @@ class RecordRead(BaseModel):
     source_format: str = Field(description="Format it was uploaded in (raw, npy, wav, ...).")
     measured_at: datetime = Field(description="When it was measured (UTC).")
     created_at: datetime = Field(description="When it was stored (UTC).")
-    samples_sha256: str = Field(description="SHA-256 of the stored .npy samples file.")
-
-
-class RecordWithDiagnosis(RecordRead):
-    """A record and its latest diagnosis."""
-
-    diagnosis_status: DiagnosisStatus = Field(
-        description="done: ``diagnosis`` holds the latest diagnosis; pending: queued or "
-        "running (a diagnosis that died is run again); failed: the diagnosis could not be "
-        "computed (the record is stored; a re-run may still diagnose it)."
-    )
-    diagnosis: dict[str, Any] | None = Field(
-        description="The latest diagnosis (see GET /v1/records/{id}/diagnosis), or null."
-    )
-
-
-class RecordPage(BaseModel):
-    """One page of records, newest measurement first."""
-
-    items: list[RecordWithDiagnosis] = Field(description="The records of this page.")
-    next_cursor: str | None = Field(
-        description="Pass as ``cursor`` for the next page; null on the last page."
+    samples_sha256: str = Field(
+        validation_alias=AliasChoices("samples_sha256", "blob_sha256"),
+        description="SHA-256 of the stored .npy samples file.",
     )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import io
 import math
 import uuid
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from sqlalchemy.orm import Session
@@ -21,16 +21,13 @@ from model.bearing.simulate import PATIL_STEP_DEG
 from model.errors import ModelError, ParameterError
 from service.bearings.service import resolve_bearing
 from service.config import Settings
-from service.diagnoses.schemas import DiagnosisRead
+from service.diagnoses.queue import DiagnosisQueue
 from service.errors import Unprocessable
+from service.ingest import ingest_record
 from service.records.schemas import RecordMetadata
-from service.records.service import ingest_record
 from service.records.upload import Upload
 from service.simulations.schemas import SimulationRead, SimulationRequest
 from service.workers import WorkerPool, run_call
-
-if TYPE_CHECKING:
-    from service.diagnoses.queue import DiagnosisQueue
 
 # The simulator's default start-up transient is at most this long (see simulate_batch).
 _MAX_TRANSIENT_S = 1.0
@@ -146,9 +143,9 @@ def _store(
         queue=queue,
     )
     stored = ingested.record
-    diagnosis = (
-        DiagnosisRead.model_validate(stored.diagnosis) if stored.diagnosis is not None else None
-    )
     return SimulationRead(
-        summary=summary, record_id=stored.id, measured_at=stored.measured_at, diagnosis=diagnosis
+        summary=summary,
+        record_id=stored.id,
+        measured_at=stored.measured_at,
+        diagnosis=stored.diagnosis,
     )

@@ -22,6 +22,7 @@ from service.deps import SessionDep, SettingsDep, WorkerPoolDep
 from service.diagnoses import service as diagnoses_service
 from service.diagnoses.queue import QueueDep
 from service.errors import UnsupportedMediaType
+from service.ingest import ingest_record
 from service.records import service as records_service
 from service.records.schemas import RecordMetadata
 from service.records.upload import Upload, receive_upload
@@ -317,7 +318,7 @@ def upload_record(
         raise UnsupportedMediaType(
             "the console takes records as a multipart form with a file field"
         )
-    ingested = records_service.ingest_record(
+    ingested = ingest_record(
         session,
         org_id=console.principal.org_id,
         upload=upload,

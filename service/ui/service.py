@@ -19,10 +19,10 @@ from service.bearings.service import list_bearings
 from service.config import Settings
 from service.diagnoses import repository as diagnoses_repository
 from service.diagnoses.repository import DiagnosisFilters
-from service.diagnoses.service import read_diagnosis
+from service.diagnoses.service import list_records, read_diagnosis, with_diagnosis
 from service.errors import Unprocessable
 from service.records import repository as records_repository
-from service.records.service import get_record, list_records, with_diagnosis
+from service.records.service import get_record
 from service.spectra.service import fault_basis
 from service.storage import BlobStore
 from service.ui import plots, repository
@@ -142,20 +142,20 @@ def point_records(
     session: Session, org_id: uuid.UUID, point_id: uuid.UUID, *, cursor: str | None, limit: int
 ) -> dict[str, Any]:
     get_point(session, org_id, point_id)
-    items, next_cursor = list_records(
+    page = list_records(
         session,
         org_id,
         records_repository.RecordFilters(point_id=point_id),
         cursor=cursor,
         limit=limit,
     )
-    return {"items": [i.model_dump(mode="json") for i in items], "next_cursor": next_cursor}
+    return page.model_dump(mode="json")
 
 
 def record_detail(session: Session, org_id: uuid.UUID, record_id: uuid.UUID) -> dict[str, Any]:
     """The record, its latest diagnosis, its point and the cursors to draw."""
     record = get_record(session, org_id, record_id)
-    latest = records_repository.latest_diagnoses(session, org_id, [record.id]).get(record.id)
+    latest = diagnoses_repository.latest_diagnoses(session, org_id, [record.id]).get(record.id)
     body = with_diagnosis(record, latest).model_dump(mode="json")
     diagnosis = body["diagnosis"]
     faults, speed = fault_basis(session, org_id, record, latest)

@@ -112,24 +112,38 @@ def test_human_summary(
     assert "size below resolution: smaller than " in out
 
 
-def test_fs_hz_overrides_the_file_with_a_warning(
+def test_fs_hz_contradicting_the_file_exits_2(
     capsys: pytest.CaptureFixture[str], tmp_path: Path, outer_record: np.ndarray
 ) -> None:
     path = tmp_path / "rec.npz"
     np.savez(path, signal=outer_record, fs=FS_HZ / 2, rpm=RPM)
-    code, _, err = run(
+    code, out, err = run(
         capsys, "diagnose", str(path), "--bearing", BEARING, "--fs-hz", "12000",
         "--no-model-matching", "--json",
     )  # fmt: skip
+    assert (code, out) == (2, "")
+    assert "error: --fs-hz=12000 contradicts the sampling rate in the npz file (6000 Hz)" in err
+
+
+def test_rpm_overrides_the_file_with_a_warning(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, outer_record: np.ndarray
+) -> None:
+    path = tmp_path / "rec.npz"
+    np.savez(path, signal=outer_record, fs=FS_HZ, rpm=RPM + 3)
+    code, out, err = run(
+        capsys, "diagnose", str(path), "--bearing", BEARING, "--rpm", f"{RPM:g}",
+        "--no-model-matching", "--json",
+    )  # fmt: skip
     assert code == 0
-    assert "warning: --fs-hz 12000 overrides the file's sampling rate 6000" in err
+    assert json.loads(out)["verdict"] == "outer"
+    assert f"warning: --rpm={RPM:g} overrides the speed in the npz file ({RPM + 3:g} rpm)" in err
 
 
 @pytest.mark.parametrize(
     ("write", "extra", "message"),
     [
-        (lambda p, x: np.save(p, x), [], r"the file gives no sampling rate: pass --fs-hz"),
-        (lambda p, x: np.save(p, x), ["--fs-hz", "12000"], r"no shaft speed: pass --rpm"),
+        (lambda p, x: np.save(p, x), [], r"the npy file does not give the sampling rate \(give --fs-hz\)"),
+        (lambda p, x: np.save(p, x), ["--fs-hz", "12000"], r"the npy file does not give the shaft speed \(give --rpm\)"),
         (lambda p, x: p.write_bytes(b"PK\x03\x04 not a zip"), [], r"npz: not a readable zip"),
         (lambda p, x: np.save(p, np.zeros((10, 2))), [], r"npy: array has shape \(10, 2\)"),
     ],

@@ -114,13 +114,11 @@ def test_limit_and_python_api(synthetic_dir: Path) -> None:
 def test_in_process_records_carry_the_diagnosis_quality(
     synthetic_dir: Path, in_process: Evaluation
 ) -> None:
-    from model.diagnosis import diagnose
     from service.evaluation import read_dataset
     from service.evaluation.runner import decode_record
+    from service.settle import diagnose_settled
 
     spec = read_dataset(synthetic_dir).records[0]
-    samples, fs_hz, rpm = decode_record(spec.path.read_bytes(), spec)
-    diagnosis = diagnose(
-        samples, fs_hz=fs_hz, geometry=spec.geometry, rpm=rpm, model_matching=False
-    ).to_dict()
+    samples, settled = decode_record(spec.path.read_bytes(), spec)
+    diagnosis = diagnose_settled(samples, settled, model_matching=False).to_dict()
     assert in_process.records[0].to_dict().get("quality") == diagnosis.get("quality")
