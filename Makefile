@@ -13,7 +13,7 @@ $(BIN)/python:
 
 # Stamps make a second `make run` fast and quiet: pip only runs when pyproject.toml changed.
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install -q -e .
+	$(BIN)/python -m pip install -q -e '.[service]'
 	touch $@
 
 $(VENV)/.installed-dev: pyproject.toml | $(BIN)/python

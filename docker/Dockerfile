@@ -7,7 +7,7 @@ ENV PATH=/opt/venv/bin:$PATH PIP_NO_CACHE_DIR=1
 COPY pyproject.toml README.md ./
 COPY model ./model
 COPY service ./service
-RUN pip install .
+RUN pip install '.[service]'
 
 FROM python:3.11-slim AS runtime
 RUN useradd --create-home --uid 10001 bcm
