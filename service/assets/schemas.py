@@ -6,7 +6,7 @@ import uuid
 from datetime import datetime
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AliasChoices, BaseModel, ConfigDict, Field
 
 from service.fields import FreeText, LoadN, Name
 
@@ -48,10 +48,15 @@ class PointCreate(BaseModel):
 class PointRead(BaseModel):
     """A measurement point."""
 
+    model_config = ConfigDict(from_attributes=True)
+
     id: uuid.UUID = Field(description="Point id.")
     asset_id: uuid.UUID = Field(description="The asset the point is on.")
     name: str = Field(description="Name, unique in the asset.")
-    bearing: str = Field(description="Name of the bearing under the sensor.")
+    bearing: str = Field(
+        validation_alias=AliasChoices("bearing", "bearing_name"),
+        description="Name of the bearing under the sensor.",
+    )
     bearing_id: uuid.UUID | None = Field(
         description="Id of the organization bearing; null for a catalogue bearing."
     )

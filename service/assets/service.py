@@ -15,18 +15,7 @@ from service.orm.assets import Asset, Point
 
 
 def point_read(point: Point) -> PointRead:
-    return PointRead(
-        id=point.id,
-        asset_id=point.asset_id,
-        name=point.name,
-        bearing=point.bearing_name,
-        bearing_id=point.bearing_id,
-        direction=point.direction,  # type: ignore[arg-type]
-        load_n=point.load_n,
-        machine_group=point.machine_group,  # type: ignore[arg-type]
-        support=point.support,  # type: ignore[arg-type]
-        created_at=point.created_at,
-    )
+    return PointRead.model_validate(point)
 
 
 def asset_read(asset: Asset, points: list[Point] | None = None) -> AssetRead:

@@ -142,8 +142,16 @@ def test_rpm_overrides_the_file_with_a_warning(
 @pytest.mark.parametrize(
     ("write", "extra", "message"),
     [
-        (lambda p, x: np.save(p, x), [], r"the npy file does not give the sampling rate \(give --fs-hz\)"),
-        (lambda p, x: np.save(p, x), ["--fs-hz", "12000"], r"the npy file does not give the shaft speed \(give --rpm\)"),
+        (
+            lambda p, x: np.save(p, x),
+            [],
+            r"the npy file does not give the sampling rate \(give --fs-hz\)",
+        ),
+        (
+            lambda p, x: np.save(p, x),
+            ["--fs-hz", "12000"],
+            r"the npy file does not give the shaft speed \(give --rpm\)",
+        ),
         (lambda p, x: p.write_bytes(b"PK\x03\x04 not a zip"), [], r"npz: not a readable zip"),
         (lambda p, x: np.save(p, np.zeros((10, 2))), [], r"npy: array has shape \(10, 2\)"),
     ],

@@ -122,3 +122,24 @@ def test_in_process_records_carry_the_diagnosis_quality(
     samples, settled = decode_record(spec.path.read_bytes(), spec)
     diagnosis = diagnose_settled(samples, settled, model_matching=False).to_dict()
     assert in_process.records[0].to_dict().get("quality") == diagnosis.get("quality")
+
+
+def test_evaluate_makes_a_contradicting_manifest_fs_the_records_error(synthetic_dir) -> None:
+    import dataclasses
+
+    from service.evaluation import read_dataset
+    from service.evaluation.runner import RecordTask, run_task
+
+    spec = read_dataset(synthetic_dir).records[0]
+    result = run_task(RecordTask(0, dataclasses.replace(spec, fs_hz=6000.0), model_matching=False))
+    assert result.predicted is None
+    assert result.error == (
+        "SettleError: the manifest's fs=6000 contradicts the sampling rate in the npz file "
+        "(12000 Hz)"
+    )
+    faster = dataclasses.replace(spec, rpm=1800.0)
+    result = run_task(RecordTask(0, faster, model_matching=False))
+    assert result.ok and result.rpm == 1800.0
+    assert result.diagnosis["notes"][0] == (
+        "the manifest's rpm=1800 overrides the speed in the npz file (1750 rpm)"
+    )
