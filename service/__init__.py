@@ -1,4 +1,4 @@
 """bearing-cm service: the FastAPI application, SQL storage, blob storage and the CLI.
 
-Imports flow one way: ``service`` -> ``model``.
+It imports ``model``, never the other way; docs/architecture.md gives the layers inside.
 """

@@ -1,4 +1,7 @@
-"""Records: ingest (stream, decode, validate, store durably, diagnose), read, list.
+"""Records: the stored accelerometer recordings, read and listed.
+
+Storing an upload is ``service.ingest``; a record with its diagnosis is
+``service.diagnoses``.
 
 Modules
 -------
@@ -6,11 +9,11 @@ upload
     The body of ``POST /v1/records`` streamed to a temporary file under the size limit
     (raw bodies) or parsed as multipart with the same limit.
 schemas
-    Metadata (query parameters, form fields or JSON fields) and response bodies.
+    Metadata (query parameters, form fields or JSON fields) and the record's read form.
 repository
-    The ``select()``s, keyset pagination included.
+    The ``select()``s over records.
 service
-    The ingest path and the read side.
+    Look a record up, list a page, find its samples.
 router
-    The endpoints.
+    The endpoints of ``/v1/records`` (upload, read, list, samples).
 """
