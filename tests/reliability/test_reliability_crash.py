@@ -19,7 +19,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-from bcm_live import LiveServer, has_route, running_server, sha256_hex, upload_record
+from bcm_live import BEARING, LiveServer, has_route, running_server, sha256_hex, upload_record
 from sqlalchemy import create_engine, text
 from sqlalchemy.engine import make_url
 
@@ -52,6 +52,35 @@ def _upload_one(
     return response
 
 
+def _stalled_upload(
+    server: LiveServer, key: str, samples: np.ndarray, sending: threading.Event
+) -> httpx.Response | Exception:
+    """An upload whose body arrives in 20 pieces over about 2 s: in flight at the kill."""
+    body = np.ascontiguousarray(samples, dtype="<f4").tobytes()
+    step = len(body) // 20 + 1
+
+    def pieces():  # type: ignore[no-untyped-def]
+        for start in range(0, len(body), step):
+            sending.set()
+            yield body[start : start + step]
+            time.sleep(0.1)
+
+    try:
+        with httpx.Client(base_url=server.url) as client:
+            return client.post(
+                "/v1/records",
+                params={"bearing": BEARING, "fs_hz": 12_000.0, "rpm": 1797.0},
+                content=pieces(),
+                headers={
+                    "Authorization": f"Bearer {key}",
+                    "Content-Type": "application/octet-stream",
+                },
+                timeout=300.0,
+            )
+    except httpx.HTTPError as exc:
+        return exc
+
+
 def _crash_cycles(server: LiveServer, key: str, *, cycles: int, per_cycle: int) -> CrashRun:
     rng = random.Random(20261213)
     run = CrashRun()
@@ -69,6 +98,14 @@ def _crash_cycles(server: LiveServer, key: str, *, cycles: int, per_cycle: int) 
             # kill once some uploads are acknowledged and others are still being received,
             # stored or diagnosed (a warm server answers one in well under a second)
             assert first_ack.wait(timeout=300), f"no upload answered:\n{server.log_tail()}"
+            # one upload is sure to be in flight whatever the machine's load: its body is
+            # still arriving when the server dies
+            seed += 1
+            samples = np.random.default_rng(seed).normal(size=12_000).astype("<f4")
+            run.sent[seed] = samples
+            sending = threading.Event()
+            futures[seed] = pool.submit(_stalled_upload, server, key, samples, sending)
+            assert sending.wait(timeout=60)
             time.sleep(rng.uniform(0.0, 0.4))
             server.kill()
             for sent_seed, future in futures.items():
