@@ -40,7 +40,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import optimize, special
 
-from model.bearing import _validate as check
+from model import _validate as check
 from model.bearing.geometry import BearingGeometry
 from model.errors import ParameterError, SimulationError
 

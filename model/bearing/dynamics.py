@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from model.bearing import _validate as check
+from model import _validate as check
 from model.bearing.contact import ball_contact_forces
 from model.errors import ParameterError, SimulationError
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from model.bearing import _validate as check
+from model import _validate as check
 from model.errors import ParameterError
 
 # Through-hardened bearing steel (AISI 52100), the values Harris uses; with them Hertz theory

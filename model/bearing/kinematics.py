@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from model.bearing import _validate as check
+from model import _validate as check
 from model.bearing.geometry import BearingGeometry
 
 

@@ -65,7 +65,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import fft, signal
 
-from model.bearing import _validate as check
+from model import _validate as check
 from model.bearing.contact import load_deflection_factor, static_load_distribution
 from model.bearing.dynamics import (
     DEFECT_BALL,

@@ -43,13 +43,13 @@ from typing import Any
 
 import numpy as np
 
+from model._validate import positive
 from model.bearing import fault_frequencies
 from model.diagnosis.calibration import calibrated_confidence
 from model.diagnosis.entry_exit import sizing_span_s
 from model.diagnosis.result import ALGORITHM_VERSION, Diagnosis, EvidenceLine
 from model.errors import ParameterError
 from model.signal._filterbank import whitened_spectrum
-from model.signal._validate import positive
 from model.signal.bandselect import (
     BandScan,
     FamilySpec,

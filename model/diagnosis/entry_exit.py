@@ -43,16 +43,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import scipy.fft as sfft
 import scipy.signal as ssig
 import scipy.stats as sstats
 
+from model import _validate as check
+from model.bearing.geometry import BearingGeometry
 from model.errors import ParameterError
 from model.signal._filterbank import RecordSpectrum, band_envelope
-from model.signal._validate import positive as _positive
 
 __all__ = [
     "DETECTION_P",
@@ -123,7 +123,7 @@ class EventTiming:
     note: str
 
 
-def rolling_speed_m_s(geometry: Any, *, shaft_speed_hz: float) -> float:
+def rolling_speed_m_s(geometry: BearingGeometry, *, shaft_speed_hz: float) -> float:
     """Speed of the ball's contact trace along either raceway (pure rolling), m/s.
 
     Parameters
@@ -145,13 +145,13 @@ def rolling_speed_m_s(geometry: Any, *, shaft_speed_hz: float) -> float:
     ParameterError
         If ``geometry`` lacks the fields or ``shaft_speed_hz`` is not > 0.
     """
-    _check_geometry(geometry)
-    fr = _positive("shaft_speed_hz", shaft_speed_hz)
+    check.instance("geometry", geometry, BearingGeometry)
+    fr = check.positive("shaft_speed_hz", shaft_speed_hz)
     gamma = float(geometry.diameter_ratio)
     return math.tau * fr * float(geometry.pitch_diameter_m) * (1.0 - gamma**2) / 4.0
 
 
-def contact_speed_m_s(geometry: Any, *, family: str, fault_hz: float) -> float:
+def contact_speed_m_s(geometry: BearingGeometry, *, family: str, fault_hz: float) -> float:
     """Contact speed over the defect from the measured fault rate (slip included), m/s.
 
     Parameters
@@ -173,8 +173,8 @@ def contact_speed_m_s(geometry: Any, *, family: str, fault_hz: float) -> float:
     ParameterError
         For an unknown family, bad geometry or ``fault_hz`` not > 0.
     """
-    _check_geometry(geometry)
-    f = _positive("fault_hz", fault_hz)
+    check.instance("geometry", geometry, BearingGeometry)
+    f = check.positive("fault_hz", fault_hz)
     if family == "outer":
         return math.tau * f * float(geometry.outer_raceway_radius_m) / int(geometry.n_balls)
     if family == "inner":
@@ -186,7 +186,7 @@ def contact_speed_m_s(geometry: Any, *, family: str, fault_hz: float) -> float:
 
 def sizing_span_s(fault_hz: float) -> float:
     """Record length that holds the passes ``measure_entry_exit`` uses at most, s."""
-    return (_MAX_PASSES / _KEPT_SHARE + 2.0) / _positive("fault_hz", fault_hz)
+    return (_MAX_PASSES / _KEPT_SHARE + 2.0) / check.positive("fault_hz", fault_hz)
 
 
 def measure_entry_exit(
@@ -227,12 +227,12 @@ def measure_entry_exit(
     if not isinstance(spectrum, RecordSpectrum):
         raise ParameterError(f"spectrum must be a RecordSpectrum, got {type(spectrum).__name__}")
     fs = spectrum.fs_hz
-    lo, hi = _band(band_hz, fs)
-    f0 = _positive("fault_hz", fault_hz)
+    lo, hi = check.band("band_hz", band_hz, fs_hz=fs)
+    f0 = check.positive("fault_hz", fault_hz)
     period = 1.0 / f0
     dt_max = _MAX_PERIOD_SHARE * period
     if max_delay_s is not None:
-        dt_max = min(dt_max, _positive("max_delay_s", max_delay_s))
+        dt_max = min(dt_max, check.positive("max_delay_s", max_delay_s))
     env = band_envelope(spectrum, (lo, hi))
     fs_env = env.fs_hz
     bw = env.band_hz[1] - env.band_hz[0]
@@ -395,19 +395,3 @@ def _decay_s(mean_power: np.ndarray, centre: int, fs: float) -> float:
     below = np.flatnonzero(after - floor < top * math.exp(-2.0))
     n = int(below[0]) if below.size else after.size
     return n / fs
-
-
-def _band(value: Any, fs: float) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"band_hz must be a pair of numbers, got {value!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo < hi <= fs / 2.0):
-        raise ParameterError(f"band_hz must satisfy 0 <= lo < hi <= {fs / 2:g}, got {value!r}")
-    return lo, hi
-
-
-def _check_geometry(geometry: Any) -> None:
-    for attr in ("pitch_diameter_m", "diameter_ratio", "n_balls", "ball_radius_m"):
-        if not hasattr(geometry, attr):
-            raise ParameterError(f"geometry must be a BearingGeometry, got {geometry!r}")

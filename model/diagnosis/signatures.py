@@ -144,6 +144,8 @@ import numpy as np
 import scipy.fft as sfft
 import scipy.signal as ssig
 
+from model import _validate as check
+from model.bearing.geometry import BearingGeometry
 from model.errors import ParameterError
 
 __all__ = [
@@ -423,20 +425,8 @@ class SignatureLibrary:
 # --------------------------------------------------------------------------- checks
 
 
-def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise ParameterError(f"{name} must be a real number, got {value!r}")
-    result = float(value)
-    if not math.isfinite(result) or result <= 0.0:
-        raise ParameterError(f"{name} must be finite and > 0, got {value!r}")
-    return result
-
-
 def _check_geometry(geometry: Any) -> None:
-    # Duck-typed so this module imports without model.bearing at import time.
-    needed = ("name", "n_balls", "ball_diameter_m", "pitch_diameter_m", "contact_angle_rad")
-    if any(not hasattr(geometry, attr) for attr in needed):
-        raise ParameterError(f"geometry must be a BearingGeometry, got {geometry!r}")
+    check.instance("geometry", geometry, BearingGeometry)
 
 
 def _check_sizes(sizes_mm: Sequence[float] | None) -> tuple[float, ...]:
@@ -531,7 +521,7 @@ def speed_node_hz(shaft_speed_hz: float) -> float:
     ParameterError
         For a speed that is not a positive number or lies below the lowest node's reach.
     """
-    speed = _positive("shaft_speed_hz", shaft_speed_hz)
+    speed = check.positive("shaft_speed_hz", shaft_speed_hz)
     if speed < SPEED_FLOOR_MARGIN * MIN_SHAFT_SPEED_HZ:
         raise ParameterError(
             f"shaft_speed_hz must be >= {SPEED_FLOOR_MARGIN * MIN_SHAFT_SPEED_HZ:g} Hz "
@@ -548,7 +538,7 @@ def _key(
     load = (
         "unknown"
         if load_n is None
-        else f"{_log_bin(_positive('load_n', load_n), LOAD_BIN_REL):.4g}"
+        else f"{_log_bin(check.positive('load_n', load_n), LOAD_BIN_REL):.4g}"
     )
     grid = hashlib.sha1(repr(_check_sizes(sizes_mm)).encode()).hexdigest()[:8]
     bearing = f"{geometry.name}/{_geometry_digest(geometry)}"
@@ -596,7 +586,7 @@ def library_key(
         ``"<version>/<bearing name>/<geometry digest>/f<speed>/W<load|unknown>/<grid>"``.
     """
     _check_geometry(geometry)
-    speed = _log_bin(_positive("shaft_speed_hz", shaft_speed_hz), SPEED_BIN_REL)
+    speed = _log_bin(check.positive("shaft_speed_hz", shaft_speed_hz), SPEED_BIN_REL)
     return _key(geometry, f"f{speed:.6g}", load_n, sizes_mm)
 
 
@@ -687,9 +677,9 @@ def build_signature_library(
     (``benchmarks/bench_signatures.py``).
     """
     _check_geometry(geometry)
-    speed = _positive("shaft_speed_hz", shaft_speed_hz)
+    speed = check.positive("shaft_speed_hz", shaft_speed_hz)
     if load_n is not None:
-        _positive("load_n", load_n)
+        check.positive("load_n", load_n)
     sizes = _check_sizes(sizes_mm)
     if store is not None and not isinstance(store, SignatureStore):
         raise ParameterError(f"store must implement get(key) and put(key, value), got {store!r}")

@@ -32,10 +32,11 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from model._validate import non_negative, positive
+from model.bearing.geometry import BearingGeometry
 from model.diagnosis.entry_exit import MIN_PASSES, contact_speed_m_s, measure_entry_exit
 from model.errors import ParameterError
 from model.signal._filterbank import RecordSpectrum
-from model.signal._validate import positive
 
 __all__ = ["INTERVAL_PROBABILITY", "SLIP_SPREAD", "SizeEstimate", "estimate_size"]
 
@@ -99,7 +100,7 @@ def estimate_size(
     hypothesis: str,
     band_hz: tuple[float, float],
     fault_hz: float,
-    geometry: Any,
+    geometry: BearingGeometry,
     shaft_speed_hz: float,
     speed_uncertainty_hz: float = 0.0,
 ) -> SizeEstimate:
@@ -138,13 +139,10 @@ def estimate_size(
     if hypothesis not in _HYPOTHESES:
         raise ParameterError(f"hypothesis must be one of {_HYPOTHESES}, got {hypothesis!r}")
     fr = positive("shaft_speed_hz", shaft_speed_hz)
-    if not (isinstance(speed_uncertainty_hz, int | float) and speed_uncertainty_hz >= 0):
-        raise ParameterError(f"speed_uncertainty_hz must be >= 0, got {speed_uncertainty_hz!r}")
+    u_speed = non_negative("speed_uncertainty_hz", speed_uncertainty_hz)
     v = contact_speed_m_s(geometry, family=hypothesis, fault_hz=fault_hz)
     timing = measure_entry_exit(spectrum, band_hz=band_hz, fault_hz=fault_hz)
-    u = math.hypot(
-        float(speed_uncertainty_hz) / fr, spectrum.resolution_hz / float(fault_hz), SLIP_SPREAD
-    )
+    u = math.hypot(u_speed / fr, spectrum.resolution_hz / float(fault_hz), SLIP_SPREAD)
     v_lo, v_hi = v * max(1.0 - _Z80 * u, 0.0), v * (1.0 + _Z80 * u)
     bound = _PIVOT_FACTOR * v_hi * timing.resolution_s * 1e3
     size = v * timing.dt_s * 1e3 if timing.detected else math.nan

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from model._validate import in_range, positive, signal_1d
 from model.errors import ParameterError
 from model.signal._filterbank import RecordSpectrum, band_envelopes, record_spectrum
-from model.signal._validate import positive, signal_1d
 from model.signal.envelope import AveragedSES, ses_of_power
 from model.signal.evidence import (
     _FLOOR_BINS,
@@ -157,8 +157,7 @@ def select_bands(
     names = tuple(s.family for s in specs)
     if not specs or len(set(names)) != len(names) or not set(names) <= set(FAMILIES):
         raise ParameterError(f"families must be unique members of {FAMILIES}, got {names!r}")
-    if not 0.0 < slip_tolerance <= 0.2:
-        raise ParameterError(f"slip_tolerance must be in (0, 0.2], got {slip_tolerance!r}")
+    in_range("slip_tolerance", slip_tolerance, 0.0, 0.2, low_open=True, high_open=False)
     return scan_spectrum(
         record_spectrum(x, fs),
         families=specs,

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.fft as sfft
 
+from model._validate import band as check_band
+from model._validate import positive, signal_1d
 from model.signal._filterbank import BandEnvelope, band_envelope, centred_rfft, record_spectrum
-from model.signal._validate import band as check_band
-from model.signal._validate import positive, signal_1d
 from model.signal.whitening import _prewhiten
 
 

@@ -51,8 +51,8 @@ import scipy.ndimage as ndi
 import scipy.special as special
 import scipy.stats as sstats
 
+from model._validate import in_range, integer, non_negative, positive
 from model.errors import ParameterError
-from model.signal._validate import positive
 from model.signal.envelope import AveragedSES
 
 FAMILIES = ("outer", "inner", "ball")
@@ -335,26 +335,16 @@ def search_family(
         raise ParameterError(f"family must be one of {FAMILIES}, got {family!r}")
     f0 = positive("fault_hz", fault_hz)
     fr = positive("shaft_speed_hz", shaft_speed_hz)
-    if not np.isfinite(modulation_hz) or modulation_hz < 0:
-        raise ParameterError(f"modulation_hz must be finite and >= 0, got {modulation_hz!r}")
-    if not isinstance(n_harmonics, (int, np.integer)) or n_harmonics < 1:
-        raise ParameterError(f"n_harmonics must be an integer >= 1, got {n_harmonics!r}")
-    if not isinstance(n_sidebands, (int, np.integer)) or n_sidebands < 0:
-        raise ParameterError(f"n_sidebands must be an integer >= 0, got {n_sidebands!r}")
-    if not 0.0 < slip_tolerance <= 0.2:
-        raise ParameterError(f"slip_tolerance must be in (0, 0.2], got {slip_tolerance!r}")
-    if not isinstance(n_searches, (int, np.integer)) or n_searches < 1:
-        raise ParameterError(f"n_searches must be an integer >= 1, got {n_searches!r}")
     comb = _comb(
         nses,
         family,
         f0,
         fr,
-        float(modulation_hz),
-        int(n_harmonics),
-        int(n_sidebands),
-        float(slip_tolerance),
-        int(n_searches),
+        non_negative("modulation_hz", modulation_hz),
+        integer("n_harmonics", n_harmonics, minimum=1),
+        integer("n_sidebands", n_sidebands, minimum=0),
+        in_range("slip_tolerance", slip_tolerance, 0.0, 0.2, low_open=True, high_open=False),
+        integer("n_searches", n_searches, minimum=1),
     )
     return comb_evidence(comb)
 

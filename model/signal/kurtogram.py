@@ -25,9 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from model._validate import integer, positive, signal_1d
 from model.errors import ParameterError
 from model.signal._filterbank import BandEnvelope, band_envelopes, record_spectrum
-from model.signal._validate import positive, signal_1d
 
 # Segments over which the kurtosis is taken as a median (single-burst guard).
 N_SEGMENTS = 8
@@ -142,7 +142,7 @@ def fast_kurtogram(
     """
     fs = positive("fs_hz", fs_hz)
     x = signal_1d("samples", samples, min_length=256)
-    if not isinstance(max_level, (int, np.integer)) or not 0 <= max_level <= 12:
+    if integer("max_level", max_level, minimum=0) > 12:
         raise ParameterError(f"max_level must be an integer in 0..12, got {max_level!r}")
     b_min = (
         64.0 * fs / x.size

@@ -24,6 +24,7 @@ from typing import Literal
 import numpy as np
 import scipy.fft
 
+from model._validate import positive, real
 from model.errors import ParameterError
 from model.signal.source import BlockSource, RecordSource
 
@@ -130,10 +131,8 @@ def vibration_levels(
     the analytic signal of a band-passed record has twice its power (a sine of
     amplitude ``A`` in the band has the constant envelope ``A``).
     """
-    if not (math.isfinite(fs_hz) and fs_hz > 0):
-        raise ParameterError(f"fs_hz must be finite and > 0, got {fs_hz!r}")
-    if not (math.isfinite(scale_to_m_s2) and scale_to_m_s2 > 0):
-        raise ParameterError(f"scale_to_m_s2 must be finite and > 0, got {scale_to_m_s2!r}")
+    positive("fs_hz", fs_hz)
+    positive("scale_to_m_s2", scale_to_m_s2)
     _check_band("velocity_band_hz", velocity_band_hz, allow_zero=False)
     if band_hz is not None:
         _check_band("band_hz", band_hz, allow_zero=True)
@@ -206,12 +205,11 @@ def iso20816_zone(
 
 def _check_band(name: str, band: tuple[float, float], *, allow_zero: bool) -> None:
     try:
-        low, high = (float(v) for v in band)
+        low, high = band
     except (TypeError, ValueError):
         raise ParameterError(f"{name} must be a pair of numbers, got {band!r}") from None
-    if not (math.isfinite(low) and math.isfinite(high)) or not (
-        (low >= 0 if allow_zero else low > 0) and low < high
-    ):
+    low, high = real(f"{name}[0]", low), real(f"{name}[1]", high)
+    if not ((low >= 0 if allow_zero else low > 0) and low < high):
         raise ParameterError(f"{name} must satisfy 0 <= low < high, finite, got {band!r}")
 
 

@@ -14,8 +14,8 @@ from typing import Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
+from model._validate import signal_1d
 from model.errors import ParameterError
-from model.signal._validate import signal_1d
 
 T = TypeVar("T")
 

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.fft as sfft
 
+from model._validate import positive, signal_1d
 from model.errors import ParameterError
-from model.signal._validate import positive, signal_1d
 
 
 @dataclass(frozen=True)

@@ -30,9 +30,9 @@ import numpy as np
 import scipy.ndimage as ndi
 import scipy.stats as sstats
 
+from model._validate import in_range, positive, signal_1d
 from model.errors import ParameterError
 from model.signal._filterbank import RecordSpectrum, record_spectrum
-from model.signal._validate import positive, signal_1d
 from model.signal.evidence import ROBUST_P
 
 # Harmonics of the shaft rate used.
@@ -113,8 +113,7 @@ def refine_speed(
     fs = positive("fs_hz", fs_hz)
     x = signal_1d("samples", samples, min_length=256)
     f_nom = positive("nominal_hz", nominal_hz)
-    if not 0.0 < search_fraction <= 0.3:
-        raise ParameterError(f"search_fraction must be in (0, 0.3], got {search_fraction!r}")
+    in_range("search_fraction", search_fraction, 0.0, 0.3, low_open=True, high_open=False)
     f_top = N_SHAFT_HARMONICS * f_nom * (1 + search_fraction)
     if f_top >= fs / 2:
         raise ParameterError(f"nominal_hz = {f_nom:g} is too high for fs_hz = {fs:g}")

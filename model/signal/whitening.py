@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.fft as sfft
 
-from model.signal._validate import signal_1d
+from model._validate import signal_1d
 
 # Magnitudes below this share of the median are not divided by (numerical floor
 # for zero padding and exact zeros; not a tuning knob).

@@ -1,8 +1,9 @@
-"""Argument checks shared by the public functions of ``model.bearing``.
+"""Argument checks shared by the public functions of ``model``.
 
-Each check raises :class:`model.errors.ParameterError` whose message names the
-argument and the value it was given, and returns the value converted to the
-type the caller works with.
+Each check raises :class:`model.errors.ParameterError` naming the argument and the
+value it was given, and returns the value converted to the type the caller works
+with. Numbers must be real numbers: a string ("12000") or a bool is refused, never
+converted.
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ import math
 from collections.abc import Collection
 from numbers import Integral, Real
 from typing import Any
+
+import numpy as np
 
 from model.errors import ParameterError
 
@@ -79,3 +82,32 @@ def instance(name: str, value: Any, kind: type | tuple[type, ...]) -> Any:
         )
         raise ParameterError(f"{name} must be a {expected}, got {value!r}")
     return value
+
+
+def signal_1d(name: str, samples: object, *, min_length: int = 16) -> np.ndarray:
+    """``samples`` as a finite 1-D float64 array of at least ``min_length`` values."""
+    try:
+        arr = np.asarray(samples, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be an array of numbers, got {samples!r}") from None
+    if arr.ndim != 1:
+        raise ParameterError(f"{name} must be 1-D, got shape {arr.shape}")
+    if arr.size < min_length:
+        raise ParameterError(f"{name} must hold at least {min_length} samples, got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be finite, got NaN or inf")
+    return arr
+
+
+def band(name: str, value: Any, *, fs_hz: float) -> tuple[float, float]:
+    """``value`` as ``(lo, hi)`` in Hz with ``0 <= lo < hi <= fs_hz / 2``."""
+    try:
+        lo, hi = value
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a pair (lo, hi) in Hz, got {value!r}") from None
+    lo, hi = real(f"{name}[0]", lo), real(f"{name}[1]", hi)
+    if not 0.0 <= lo < hi <= fs_hz / 2:
+        raise ParameterError(
+            f"{name} must satisfy 0 <= lo < hi <= fs_hz/2 = {fs_hz / 2:g}, got {value!r}"
+        )
+    return lo, hi
