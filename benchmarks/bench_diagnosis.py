@@ -33,6 +33,7 @@ sys.path.insert(0, str(REPO))
 
 from model.bearing import fault_frequencies, get_bearing  # noqa: E402
 from model.diagnosis import diagnose  # noqa: E402
+from model.diagnosis.signatures import clear_signature_cache  # noqa: E402
 
 SAMPLING_RATES_HZ = (12_000.0, 48_000.0)
 N_RUNS = 5
@@ -67,7 +68,9 @@ def _time(
     d = None
     for _ in range(n_runs):
         c0, t0 = time.process_time(), time.perf_counter()
-        d = diagnose(x, fs_hz=fs_hz, geometry=geom, rpm=RPM, model_matching=model_matching)
+        d = diagnose(
+            x, fs_hz=fs_hz, geometry=geom, shaft_speed_hz=RPM / 60.0, model_matching=model_matching
+        )
         wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
     return statistics.median(wall), statistics.median(cpu), d
@@ -76,7 +79,7 @@ def _time(
 def _peak_mib(x: np.ndarray, fs_hz: float) -> float:
     geom = get_bearing(BEARING)
     tracemalloc.start()
-    diagnose(x, fs_hz=fs_hz, geometry=geom, rpm=RPM, model_matching=True)
+    diagnose(x, fs_hz=fs_hz, geometry=geom, shaft_speed_hz=RPM / 60.0, model_matching=True)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     return peak / 2**20
@@ -89,15 +92,9 @@ def _load() -> float:
 def main() -> int:
     print(f"cpus={os.cpu_count()} load_avg_1min={_load():.1f}")
     matching_ok = True
-    try:
-        from model.diagnosis.signatures import clear_signature_cache
-    except ImportError:
-        clear_signature_cache = None  # type: ignore[assignment]
-        matching_ok = False
     for fs_hz in SAMPLING_RATES_HZ:
         x = _record(fs_hz)
-        if clear_signature_cache is not None:
-            clear_signature_cache()
+        clear_signature_cache()
         try:
             t_cold, c_cold, _ = _time(x, fs_hz, model_matching=True, n_runs=1)
         except Exception as exc:  # the simulator may be unavailable

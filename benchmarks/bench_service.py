@@ -249,11 +249,13 @@ def diagnosis_baseline(body: bytes) -> float:
 
     samples = np.frombuffer(body, dtype="<f4")
     geometry = get_bearing(BEARING)
-    diagnose(samples, fs_hz=12_000, geometry=geometry, rpm=1797)  # builds the signatures
+    diagnose(
+        samples, fs_hz=12_000, geometry=geometry, shaft_speed_hz=1797 / 60.0
+    )  # builds the signatures
     times = []
     for _ in range(5):
         started = time.process_time()
-        diagnose(samples, fs_hz=12_000, geometry=geometry, rpm=1797)
+        diagnose(samples, fs_hz=12_000, geometry=geometry, shaft_speed_hz=1797 / 60.0)
         times.append(time.process_time() - started)
     return float(np.median(times))
 

@@ -54,7 +54,9 @@ def main() -> int:
     def run(with_sizing: bool) -> tuple[float, object]:
         classify._size = timed_sizing if with_sizing else (lambda *a, **k: None)  # type: ignore[assignment]
         c0 = time.process_time()
-        d = classify.diagnose(x, fs_hz=FS_HZ, geometry=geometry, rpm=RPM, model_matching=False)
+        d = classify.diagnose(
+            x, fs_hz=FS_HZ, geometry=geometry, shaft_speed_hz=RPM / 60.0, model_matching=False
+        )
         return time.process_time() - c0, d
 
     run(True)  # warm-up (imports, caches)

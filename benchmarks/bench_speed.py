@@ -118,7 +118,13 @@ def _warm(records: list) -> list[tuple[float, float, float]]:
         )
 
         def ours(spec=spec, x=x, fs_hz=fs_hz, rpm=rpm) -> object:
-            return diagnose(x, fs_hz=fs_hz, geometry=spec.geometry, rpm=rpm, load_n=spec.load_n)
+            return diagnose(
+                x,
+                fs_hz=fs_hz,
+                geometry=spec.geometry,
+                shaft_speed_hz=rpm / 60.0,
+                load_n=spec.load_n,
+            )
 
         ours()  # the library, once
         t_ours = _median_s(ours, N_WARM)
@@ -147,7 +153,7 @@ times = []
 for spec in list(first.values())[:2] + [list(first.values())[0]] * 3:
     x, fs, rpm = decode_record(Path(spec.path).read_bytes(), spec)
     t0 = time.perf_counter()
-    diagnose(x, fs_hz=fs, geometry=spec.geometry, rpm=rpm, load_n=spec.load_n)
+    diagnose(x, fs_hz=fs, geometry=spec.geometry, shaft_speed_hz=rpm / 60.0, load_n=spec.load_n)
     times.append(time.perf_counter() - t0)
 print(json.dumps(times))
 """

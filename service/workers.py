@@ -96,7 +96,7 @@ class DiagnosisTask:
             samples,
             fs_hz=self.fs_hz,
             geometry=self.geometry,
-            rpm=self.rpm,
+            shaft_speed_hz=self.rpm / 60.0,
             load_n=self.load_n,
             model_matching=self.model_matching,
             signature_store=store,

@@ -39,17 +39,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-from model._validate import positive
-from model.bearing import fault_frequencies
+from model._validate import instance, positive
+from model.bearing import BearingGeometry, FaultFrequencies, fault_frequencies
 from model.diagnosis.calibration import calibrated_confidence
 from model.diagnosis.entry_exit import sizing_span_s
+from model.diagnosis.match import MatchResult, score_signatures
 from model.diagnosis.result import ALGORITHM_VERSION, Diagnosis, EvidenceLine
+from model.diagnosis.signatures import SignatureStore, build_signature_library
+from model.diagnosis.sizing import SizeEstimate, estimate_size
 from model.errors import ParameterError
-from model.signal._filterbank import whitened_spectrum
+from model.signal._filterbank import record_spectrum, whitened_spectrum
 from model.signal.bandselect import (
     BandScan,
     FamilySpec,
@@ -122,11 +124,11 @@ def diagnose(
     samples: np.ndarray | BlockSource,
     *,
     fs_hz: float,
-    geometry: Any,
-    rpm: float,
+    geometry: BearingGeometry,
+    shaft_speed_hz: float,
     load_n: float | None = None,
     model_matching: bool = True,
-    signature_store: Any = None,
+    signature_store: SignatureStore | None = None,
 ) -> Diagnosis:
     """Diagnose one accelerometer record of a rolling-element bearing.
 
@@ -141,8 +143,8 @@ def diagnose(
         Sampling rate, Hz, > 0.
     geometry : BearingGeometry
         The bearing (``model.bearing``).
-    rpm : float
-        Nominal shaft speed, rev/min, > 0 (refined from the signal, +/- 10 %).
+    shaft_speed_hz : float
+        Nominal shaft speed, Hz, > 0 (refined from the signal, +/- 10 %).
     load_n : float, optional
         Radial load, N, > 0; unknown when None (signatures marginalise over it).
     model_matching : bool
@@ -157,12 +159,10 @@ def diagnose(
     """
     fs = positive("fs_hz", fs_hz)
     x = RecordSource("samples", samples, min_length=256)
-    nominal_hz = positive("rpm", rpm) / 60.0
+    nominal_hz = positive("shaft_speed_hz", shaft_speed_hz)
     if load_n is not None:
         positive("load_n", load_n)
-    for attr in ("n_balls", "ball_diameter_m", "pitch_diameter_m"):
-        if not hasattr(geometry, attr):
-            raise ParameterError(f"geometry must be a BearingGeometry, got {geometry!r}")
+    instance("geometry", geometry, BearingGeometry)
     if not isinstance(model_matching, bool):
         raise ParameterError(f"model_matching must be a bool, got {model_matching!r}")
 
@@ -281,16 +281,13 @@ def _size(
     fs: float,
     verdict: str,
     found: dict[str, FamilyEvidence],
-    geometry: Any,
+    geometry: BearingGeometry,
     speed: SpeedEstimate,
-) -> Any:
+) -> SizeEstimate | None:
     """Entry/exit size of the verdict's defect on its band (``sizing.estimate_size``),
     from the first ``sizing_span_s`` of the record (enough passes, a short FFT)."""
     if verdict not in ("outer", "inner", "ball") or verdict not in found:
         return None
-    from model.diagnosis.sizing import estimate_size
-    from model.signal._filterbank import record_spectrum
-
     ev = found[verdict]
     n = min(x.n_samples, math.ceil(sizing_span_s(ev.found_fault_hz) * fs))
     return estimate_size(
@@ -330,13 +327,13 @@ def _nominal(nominal_hz: float, search_fraction: float) -> SpeedEstimate:
     )
 
 
-def _frequencies_hz(ff: Any) -> dict[str, float]:
+def _frequencies_hz(ff: FaultFrequencies) -> dict[str, float]:
     """The ``fault_frequencies_hz`` field of a result."""
     return {"ftf_hz": ff.ftf_hz, "bpfo_hz": ff.bpfo_hz, "bpfi_hz": ff.bpfi_hz, "bsf_hz": ff.bsf_hz}
 
 
 def _unscanned(
-    quality: RecordQuality, speed: SpeedEstimate, ff: Any, notes: list[str]
+    quality: RecordQuality, speed: SpeedEstimate, ff: FaultFrequencies, notes: list[str]
 ) -> Diagnosis:
     """The ``no_call`` of a record that could not be scanned at all."""
     notes.append(quality.message)
@@ -489,7 +486,9 @@ def _race_comb_explaining_ball(
     return max(by, key=lambda k: by[k])
 
 
-def _decide(sig: dict[str, float], weak: dict[str, str], matches: Any, notes: list[str]) -> str:
+def _decide(
+    sig: dict[str, float], weak: dict[str, str], matches: MatchResult | None, notes: list[str]
+) -> str:
     """The verdict from the families that count (significant and not ``weak``).
 
     None counts -> ``healthy``, or ``no_call`` when a significant family was left
@@ -536,14 +535,11 @@ def _match_distribution(scores: dict[str, float]) -> dict[str, float]:
 
 def _match(
     evidence: dict[str, FamilyEvidence],
-    geometry: Any,
+    geometry: BearingGeometry,
     fr: float,
     load_n: float | None,
-    store: Any,
-) -> Any:
-    from model.diagnosis.match import score_signatures
-    from model.diagnosis.signatures import build_signature_library
-
+    store: SignatureStore | None,
+) -> MatchResult:
     library = build_signature_library(geometry, shaft_speed_hz=fr, load_n=load_n, store=store)
     return score_signatures(evidence, library)
 
@@ -552,17 +548,17 @@ def _assemble(
     verdict: str,
     conf: float,
     speed: SpeedEstimate,
-    ff: Any,
+    ff: FaultFrequencies,
     scan: BandScan,
     found: dict[str, FamilyEvidence],
     sig: dict[str, float],
     weak: dict[str, str],
     decoy_p: dict[str, float],
-    matches: Any,
+    matches: MatchResult | None,
     model_matching: bool,
     notes: list[str],
     quality: RecordQuality,
-    size: Any = None,
+    size: SizeEstimate | None = None,
 ) -> Diagnosis:
     # the lines of the families that count: a called family's are always there
     evidence = tuple(

@@ -40,7 +40,7 @@ def _diagnose_one(index_seed_n: tuple[int, int, int]) -> dict[str, Any]:
         record.samples,
         fs_hz=record.fs_hz,
         geometry=record.geometry,
-        rpm=record.rpm,
+        shaft_speed_hz=record.rpm / 60.0,
         model_matching=False,
     )
     return {

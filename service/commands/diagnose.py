@@ -123,14 +123,9 @@ def _geometry(args: argparse.Namespace) -> BearingGeometry:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from model.diagnosis import diagnose
     from model.errors import ParameterError
     from service.readers import ReaderError, decode_samples
-
-    try:
-        from model.diagnosis import diagnose
-    except ImportError:  # the engine is not installed in this build
-        print(f"bearing-cm {_COMMAND}: the diagnosis engine is not available", file=sys.stderr)
-        return 1
 
     try:
         geometry = _geometry(args)
@@ -147,7 +142,7 @@ def _run(args: argparse.Namespace) -> int:
             record.samples,
             fs_hz=fs_hz,
             geometry=geometry,
-            rpm=rpm,
+            shaft_speed_hz=rpm / 60.0,
             load_n=args.load_n,
             model_matching=not args.no_model_matching,
         ).to_dict()

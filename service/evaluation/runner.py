@@ -241,10 +241,7 @@ def _diagnose(
     model_matching: bool,
     signature_dir: str | None = None,
 ) -> dict[str, Any]:
-    try:
-        from model.diagnosis import diagnose
-    except ImportError:  # before model.diagnosis lists it
-        from model.diagnosis.classify import diagnose
+    from model.diagnosis import diagnose
 
     store = None
     if signature_dir is not None:
@@ -255,7 +252,7 @@ def _diagnose(
         samples,
         fs_hz=fs_hz,
         geometry=geometry,
-        rpm=rpm,
+        shaft_speed_hz=rpm / 60.0,
         load_n=load_n,
         model_matching=model_matching,
         signature_store=store,

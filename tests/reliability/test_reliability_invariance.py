@@ -57,7 +57,11 @@ def _verdict(samples: np.ndarray, fs_hz: float, rpm: float, bearing: str) -> str
     from model.diagnosis.classify import diagnose
 
     result = diagnose(
-        samples, fs_hz=fs_hz, geometry=get_bearing(bearing), rpm=rpm, model_matching=False
+        samples,
+        fs_hz=fs_hz,
+        geometry=get_bearing(bearing),
+        shaft_speed_hz=rpm / 60.0,
+        model_matching=False,
     )
     return str(result.verdict)
 

@@ -40,7 +40,9 @@ def _fault_record(rng, bearing: str, rpm: float, family: str, snr_db: float = SN
 @pytest.mark.parametrize("family", ["outer", "inner"])
 def test_impulse_train_in_noise_is_diagnosed(rng, bearing: str, rpm: float, family: str) -> None:
     x = _fault_record(rng, bearing, rpm, family)
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(bearing), rpm=rpm, model_matching=False)
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing(bearing), shaft_speed_hz=rpm / 60.0, model_matching=False
+    )
     assert d.verdict == family
     # calibrated: more likely right than wrong at the stated detection limit
     assert d.confidence > 0.5
@@ -70,7 +72,9 @@ def test_ball_fault_in_noise_is_diagnosed(rng, bearing: str, rpm: float) -> None
     )
     t = np.arange(x.size) / FS
     x = x + x.std() * (0.3 * np.sin(2 * np.pi * fr * t) + 0.15 * np.sin(4 * np.pi * fr * t))
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(bearing), rpm=rpm, model_matching=False)
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing(bearing), shaft_speed_hz=rpm / 60.0, model_matching=False
+    )
     assert d.verdict == "ball"
 
 
@@ -80,7 +84,7 @@ def test_plain_noise_is_healthy(rng, bearing: str) -> None:
         rng.standard_normal(int(FS * 10)),
         fs_hz=FS,
         geometry=get_bearing(bearing),
-        rpm=1750.0,
+        shaft_speed_hz=1750.0 / 60.0,
         model_matching=False,
     )
     assert d.verdict == "healthy"
@@ -93,7 +97,7 @@ def test_too_short_a_record_is_no_call_not_healthy(rng) -> None:
         rng.standard_normal(3000),
         fs_hz=FS,
         geometry=get_bearing(BEARINGS[0]),
-        rpm=1800.0,
+        shaft_speed_hz=1800.0 / 60.0,
         model_matching=False,
     )
     assert d.verdict == "no_call"
@@ -108,7 +112,11 @@ def test_impulse_train_at_a_shaft_harmonic_is_no_fault(rng) -> None:
         rng, fs_hz=FS, duration_s=10.0, rate_hz=3 * fr, snr_db=-8.0, jitter=0.0
     )
     d = diagnose(
-        x, fs_hz=FS, geometry=get_bearing("6203-2RS JEM SKF"), rpm=60 * fr, model_matching=False
+        x,
+        fs_hz=FS,
+        geometry=get_bearing("6203-2RS JEM SKF"),
+        shaft_speed_hz=fr,
+        model_matching=False,
     )
     assert d.verdict in ("healthy", "no_call")
 
@@ -133,7 +141,13 @@ def test_one_knock_neither_hides_a_fault_nor_makes_one(rng, family: str | None) 
     else:
         x = _fault_record(rng, bearing, 1797.0, family, snr_db=-12.0)
     x = x / x.std() + _knock(rng, x.size, 100.0)
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(bearing), rpm=1797.0, model_matching=False)
+    d = diagnose(
+        x,
+        fs_hz=FS,
+        geometry=get_bearing(bearing),
+        shaft_speed_hz=1797.0 / 60.0,
+        model_matching=False,
+    )
     assert d.verdict == (family or "healthy")
 
 
@@ -169,7 +183,7 @@ def test_strong_inner_race_fault_on_a_6203_at_64_khz_is_called_inner() -> None:
         x = x + x.std() * sum(
             a * np.sin(2 * np.pi * h * fr * t + h) for h, a in ((1, 0.4), (2, 0.2), (3, 0.1))
         )
-        d = diagnose(x, fs_hz=fs, geometry=geometry, rpm=60 * fr * 1.03, model_matching=False)
+        d = diagnose(x, fs_hz=fs, geometry=geometry, shaft_speed_hz=fr * 1.03, model_matching=False)
         verdicts.append(d.verdict)
     assert verdicts.count("inner") >= 4
     assert set(verdicts) <= {"inner", "healthy", "no_call"}
@@ -195,7 +209,13 @@ def test_strictly_periodic_outer_race_impacts_are_detected(rng) -> None:
         jitter=0.0005,
     )
     x = x + 0.3 * x.std() * np.sin(2 * np.pi * fr * np.arange(x.size) / FS)
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(bearing), rpm=1797.0, model_matching=False)
+    d = diagnose(
+        x,
+        fs_hz=FS,
+        geometry=get_bearing(bearing),
+        shaft_speed_hz=1797.0 / 60.0,
+        model_matching=False,
+    )
     assert d.verdict == "outer"
 
 
@@ -213,7 +233,7 @@ def test_nominal_speed_up_to_ten_percent_off(rng, offset: float) -> None:
         x,
         fs_hz=FS,
         geometry=get_bearing(bearing),
-        rpm=rpm_true * (1 + offset),
+        shaft_speed_hz=fr * (1 + offset),
         model_matching=False,
     )
     assert d.speed_refined
@@ -223,7 +243,13 @@ def test_nominal_speed_up_to_ten_percent_off(rng, offset: float) -> None:
 
 def test_diagnosis_to_dict_is_json_safe(rng) -> None:
     x = _fault_record(rng, BEARINGS[0], 1800.0, "outer", snr_db=-10.0)
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(BEARINGS[0]), rpm=1800.0, model_matching=False)
+    d = diagnose(
+        x,
+        fs_hz=FS,
+        geometry=get_bearing(BEARINGS[0]),
+        shaft_speed_hz=1800.0 / 60.0,
+        model_matching=False,
+    )
     assert isinstance(d, Diagnosis)
     out = json.loads(json.dumps(d.to_dict(), allow_nan=False))
     for key in (
@@ -247,15 +273,17 @@ def test_diagnosis_to_dict_is_json_safe(rng) -> None:
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"fs_hz": 0.0}, "fs_hz"),
-        ({"rpm": -5.0}, "rpm"),
-        ({"load_n": -1.0}, "load_n"),
-        ({"geometry": "6205"}, "geometry"),
+        ({"fs_hz": 0.0}, "fs_hz must be > 0"),
+        ({"fs_hz": "12000"}, "fs_hz must be a real number"),
+        ({"shaft_speed_hz": -5.0}, "shaft_speed_hz must be > 0"),
+        ({"shaft_speed_hz": True}, "shaft_speed_hz must be a real number"),
+        ({"load_n": -1.0}, "load_n must be > 0"),
+        ({"geometry": "6205"}, "geometry must be a BearingGeometry, got '6205'"),
         ({"model_matching": "yes"}, "model_matching"),
     ],
 )
 def test_diagnose_rejects_bad_arguments(kwargs: dict, match: str) -> None:
-    args = {"fs_hz": FS, "geometry": get_bearing(BEARINGS[0]), "rpm": 1800.0} | kwargs
+    args = {"fs_hz": FS, "geometry": get_bearing(BEARINGS[0]), "shaft_speed_hz": 30.0} | kwargs
     with pytest.raises(ParameterError, match=match):
         diagnose(np.ones(12_000), **args)
 
@@ -264,4 +292,4 @@ def test_diagnose_rejects_nan_samples() -> None:
     x = np.ones(12_000)
     x[5] = np.inf
     with pytest.raises(ParameterError, match="samples"):
-        diagnose(x, fs_hz=FS, geometry=get_bearing(BEARINGS[0]), rpm=1800.0)
+        diagnose(x, fs_hz=FS, geometry=get_bearing(BEARINGS[0]), shaft_speed_hz=1800.0 / 60.0)

@@ -42,7 +42,7 @@ def outcomes() -> list[tuple[str, str, str]]:
             x,
             fs_hz=fs,
             geometry=get_bearing(row["bearing_model"]),
-            rpm=float(row["rpm"]),
+            shaft_speed_hz=float(row["rpm"]) / 60.0,
             model_matching=False,
         )
         out.append((row["file"], row["label"], d.verdict))

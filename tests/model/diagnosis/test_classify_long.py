@@ -69,13 +69,17 @@ def test_long_record_is_diagnosed_from_all_its_blocks(rng, family: str) -> None:
         modulation_depth=0.8,
         jitter=0.01,
     )
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(BEARING), rpm=RPM, model_matching=False)
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing(BEARING), shaft_speed_hz=RPM / 60.0, model_matching=False
+    )
     assert d.verdict == family
     assert any("2 blocks" in note for note in d.notes)
 
 
 def test_long_noise_record_is_healthy(rng) -> None:
     x = rng.standard_normal(int(2.5 * MAX_BLOCK_SAMPLES))
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(BEARING), rpm=RPM, model_matching=False)
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing(BEARING), shaft_speed_hz=RPM / 60.0, model_matching=False
+    )
     assert d.verdict == "healthy"
     assert any("3 blocks" in note for note in d.notes)

@@ -74,7 +74,7 @@ def _verdicts(rig: str, family: str) -> list[str]:
     out = []
     for seed in SEEDS:
         x, fs = _record(rig, family, seed)
-        d = diagnose(x, fs_hz=fs, geometry=geometry, rpm=60.0 * fr * 1.03, model_matching=False)
+        d = diagnose(x, fs_hz=fs, geometry=geometry, shaft_speed_hz=fr * 1.03, model_matching=False)
         out.append(d.verdict)
     return out
 
@@ -120,6 +120,6 @@ def test_ims_inner_race_lines_on_the_ball_comb_are_not_a_ball_fault() -> None:
     # inner-race record (+6 dB) was called ball at p ~ 1e-58.
     geometry, _fs, _duration, fr = RIGS["ims"]
     x, fs = _record("ims", "inner", seed=0, snr_db=6.0)
-    d = diagnose(x, fs_hz=fs, geometry=geometry, rpm=60.0 * fr * 1.03, model_matching=False)
+    d = diagnose(x, fs_hz=fs, geometry=geometry, shaft_speed_hz=fr * 1.03, model_matching=False)
     assert d.verdict in ("inner", "no_call")
     assert not any(e.family == "ball" for e in d.evidence)

@@ -53,7 +53,9 @@ def test_shaft_harmonics_on_a_bearing_with_bsf_near_two_orders_are_healthy(rng) 
     # the shaft harmonics (the resonance is modulated at 1 x and its harmonics).
     fr = 1797 / 60.0
     x = _machine_with_lines(rng, fr, [1.0])
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(B6203), rpm=1797.0, model_matching=False)
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing(B6203), shaft_speed_hz=1797.0 / 60.0, model_matching=False
+    )
     assert d.verdict in ("healthy", "no_call"), d.notes
     assert d.verdict != "healthy" or d.confidence > 0.5
 
@@ -62,7 +64,13 @@ def test_a_line_family_at_5_6_orders_is_not_a_fault(rng) -> None:
     fr = 1797 / 60.0
     x = _machine_with_lines(rng, fr, [5.6])
     for bearing in (B6203, B6205):
-        d = diagnose(x, fs_hz=FS, geometry=get_bearing(bearing), rpm=1797.0, model_matching=False)
+        d = diagnose(
+            x,
+            fs_hz=FS,
+            geometry=get_bearing(bearing),
+            shaft_speed_hz=1797.0 / 60.0,
+            model_matching=False,
+        )
         assert d.verdict in ("healthy", "no_call"), (bearing, d.verdict, d.notes)
 
 
@@ -71,7 +79,9 @@ def test_lines_at_many_orders_are_no_better_than_decoys(rng) -> None:
     # them, combs at other orders catch as much.
     fr = 1797 / 60.0
     x = _machine_with_lines(rng, fr, [2.3, 3.7, 4.4, 6.2, 7.1])
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(B6205), rpm=1797.0, model_matching=False)
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing(B6205), shaft_speed_hz=1797.0 / 60.0, model_matching=False
+    )
     assert d.verdict in ("healthy", "no_call"), (d.verdict, d.notes)
 
 
@@ -85,7 +95,9 @@ def test_a_fault_beats_its_decoys(rng) -> None:
         snr_db=-10.0,
         jitter=0.01,
     )
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(B6205), rpm=1797.0, model_matching=False)
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing(B6205), shaft_speed_hz=1797.0 / 60.0, model_matching=False
+    )
     assert d.verdict == "outer"
     assert d.decoy_p["outer"] <= 0.05
     assert d.confidence > 0.5
@@ -103,7 +115,9 @@ def test_nominal_speed_half_off_without_a_shaft_line_gives_no_confident_call(rng
         snr_db=-5.0,
         jitter=0.01,
     )
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(B6205), rpm=1800.0, model_matching=False)
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing(B6205), shaft_speed_hz=1800.0 / 60.0, model_matching=False
+    )
     assert "speed_unconfirmed" in d.quality.flags
     # "confident" as the evaluation counts it: at 0.9 and above
     assert d.verdict == "no_call" or d.confidence < 0.9
@@ -124,7 +138,9 @@ def test_one_record_indistinguishable_from_shaft_order_says_so(rng) -> None:
     t = np.arange(x.size) / FS
     for m in (1, 2, 3):
         x = x + 2.0 * x.std() / m * np.sin(2 * np.pi * m * fr * t)
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(B6203), rpm=1797.0, model_matching=False)
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing(B6203), shaft_speed_hz=1797.0 / 60.0, model_matching=False
+    )
     assert d.speed_refined
     assert d.verdict == "no_call"
     assert "inner" in d.weak
@@ -150,7 +166,9 @@ def test_one_record_indistinguishable_from_shaft_order_says_so(rng) -> None:
 )
 def test_broken_records_get_their_flag_and_no_verdict(rng, make, flag: str) -> None:
     x = make(rng, int(FS * 10))
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(B6205), rpm=1797.0, model_matching=False)
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing(B6205), shaft_speed_hz=1797.0 / 60.0, model_matching=False
+    )
     assert flag in d.quality.flags
     assert not d.quality.ok
     assert d.verdict == "no_call"
@@ -161,7 +179,9 @@ def test_broken_records_get_their_flag_and_no_verdict(rng, make, flag: str) -> N
 def test_spiky_record_is_flagged(rng) -> None:
     x = rng.standard_normal(int(FS * 10))
     x[rng.choice(x.size, 200, replace=False)] = 80.0
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(B6205), rpm=1797.0, model_matching=False)
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing(B6205), shaft_speed_hz=1797.0 / 60.0, model_matching=False
+    )
     assert "spikes" in d.quality.flags
     assert d.verdict != "outer" and d.verdict != "inner"
 
@@ -185,7 +205,13 @@ def test_quantised_record_is_not_clipped(rng) -> None:
 
 def test_sampling_rate_too_low_is_a_flag_not_an_error(rng) -> None:
     x = rng.standard_normal(2000)
-    d = diagnose(x, fs_hz=200.0, geometry=get_bearing(B6205), rpm=1797.0, model_matching=False)
+    d = diagnose(
+        x,
+        fs_hz=200.0,
+        geometry=get_bearing(B6205),
+        shaft_speed_hz=1797.0 / 60.0,
+        model_matching=False,
+    )
     assert d.verdict == "no_call"
     assert "fs_too_low" in d.quality.flags
     assert d.quality.details["required_fs_hz"] > 200.0
@@ -219,7 +245,13 @@ def _records(seed: int):
 def test_verdict_evidence_confidence_and_match_agree(model_matching: bool) -> None:
     geometry = get_bearing(B6205)
     for x in _records(7):
-        d = diagnose(x, fs_hz=FS, geometry=geometry, rpm=1797.0, model_matching=model_matching)
+        d = diagnose(
+            x,
+            fs_hz=FS,
+            geometry=geometry,
+            shaft_speed_hz=1797.0 / 60.0,
+            model_matching=model_matching,
+        )
         families = {e.family for e in d.evidence}
         assert 0.0 <= d.confidence <= 1.0
         if d.verdict in ("outer", "inner", "ball"):

@@ -44,7 +44,13 @@ def _long_outer_record(rng: np.random.Generator) -> np.ndarray:
 
 
 def _diagnose(samples: np.ndarray | BlockSource):
-    return diagnose(samples, fs_hz=FS, geometry=get_bearing(BEARING), rpm=RPM, model_matching=False)
+    return diagnose(
+        samples,
+        fs_hz=FS,
+        geometry=get_bearing(BEARING),
+        shaft_speed_hz=RPM / 60.0,
+        model_matching=False,
+    )
 
 
 def test_block_source_is_read_once_in_bounded_blocks_and_diagnosed_as_the_array(rng) -> None:

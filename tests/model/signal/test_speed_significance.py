@@ -55,7 +55,9 @@ def _check_speed(d, fr: float) -> None:
 )
 def test_simulated_defect_one_second_12k(bearing: str, race: str) -> None:
     x = _simulated(bearing, race)
-    d = diagnose(x, fs_hz=FS, geometry=get_bearing(bearing), rpm=RPM, model_matching=False)
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing(bearing), shaft_speed_hz=RPM / 60.0, model_matching=False
+    )
     assert d.verdict == race
     _check_speed(d, FR)
 
@@ -64,7 +66,11 @@ def test_simulated_6203_inner_verdict_despite_sideband_comb() -> None:
     # The speed limit above does not make a wrong verdict.
     x = _simulated("6203-2RS JEM SKF", "inner")
     d = diagnose(
-        x, fs_hz=FS, geometry=get_bearing("6203-2RS JEM SKF"), rpm=RPM, model_matching=False
+        x,
+        fs_hz=FS,
+        geometry=get_bearing("6203-2RS JEM SKF"),
+        shaft_speed_hz=RPM / 60.0,
+        model_matching=False,
     )
     # 1 s: BPFI = 4.95 f_r lies within a bin of 5 f_r, so the record may not tell
     # them apart (no_call, saying so); never another family

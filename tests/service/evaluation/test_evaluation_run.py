@@ -121,6 +121,10 @@ def test_in_process_records_carry_the_diagnosis_quality(
     spec = read_dataset(synthetic_dir).records[0]
     samples, fs_hz, rpm = decode_record(spec.path.read_bytes(), spec)
     diagnosis = diagnose(
-        samples, fs_hz=fs_hz, geometry=spec.geometry, rpm=rpm, model_matching=False
+        samples,
+        fs_hz=fs_hz,
+        geometry=spec.geometry,
+        shaft_speed_hz=rpm / 60.0,
+        model_matching=False,
     ).to_dict()
     assert in_process.records[0].to_dict().get("quality") == diagnosis.get("quality")
