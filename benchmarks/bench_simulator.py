@@ -33,7 +33,6 @@ sys.path.insert(0, str(REPO))
 from model.bearing import (  # noqa: E402
     Defect,
     SimulationCase,
-    amplitude_spectrum,
     dynamics_parameters,
     equations_of_motion,
     fault_frequencies,
@@ -42,6 +41,7 @@ from model.bearing import (  # noqa: E402
     simulate_batch,
     simulate_response,
 )
+from model.signal import amplitude_spectrum  # noqa: E402
 
 FS_HZ = 20_000.0
 REFERENCE_DURATION_S = 0.3
@@ -80,7 +80,8 @@ def _compile_time_s() -> float:
 
 
 def _harmonics(samples: np.ndarray, bpfo_hz: float) -> np.ndarray:
-    freq, amp = amplitude_spectrum(samples, fs_hz=FS_HZ)
+    spec = amplitude_spectrum(samples, fs_hz=FS_HZ)
+    freq, amp = spec.frequency_hz, spec.amplitude
     return np.array(
         [
             line_amplitude(freq, amp, k * bpfo_hz, half_width_hz=2.0)

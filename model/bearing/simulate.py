@@ -63,7 +63,7 @@ from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy import fft, signal
+from scipy import signal
 
 from model import _validate as check
 from model.bearing.contact import load_deflection_factor, static_load_distribution
@@ -78,6 +78,7 @@ from model.bearing.dynamics import (
 from model.bearing.geometry import BearingGeometry
 from model.bearing.kinematics import fault_frequencies
 from model.errors import ParameterError
+from model.signal.spectrum import Spectrum, amplitude_spectrum
 
 FloatArray = npt.NDArray[np.float64]
 DefectLocation = Literal["outer", "inner", "ball"]
@@ -529,36 +530,6 @@ def simulate_response(
     return simulate_batch(geometry, [case], **options)[0]
 
 
-def amplitude_spectrum(samples: npt.ArrayLike, *, fs_hz: float) -> tuple[FloatArray, FloatArray]:
-    """Single-sided amplitude spectrum with a Hann window, amplitude-corrected.
-
-    Parameters
-    ----------
-    samples : array_like, shape (n,)
-        n >= 2.
-    fs_hz : float
-        Sample rate, Hz, > 0.
-
-    Returns
-    -------
-    frequency_hz : ndarray, shape (n // 2 + 1,)
-    amplitude : ndarray, shape (n // 2 + 1,)
-        A sinusoid of amplitude A on a bin reads A (in the units of ``samples``).
-
-    Raises
-    ------
-    ParameterError
-        If ``samples`` is not 1-D with >= 2 finite values or ``fs_hz`` is not > 0.
-    """
-    x = np.asarray(samples, dtype=float)
-    if x.ndim != 1 or x.size < 2 or not np.all(np.isfinite(x)):
-        raise ParameterError(f"samples must be 1-D with >= 2 finite values, got shape {x.shape}")
-    fs = check.positive("fs_hz", fs_hz)
-    window = signal.windows.hann(x.size, sym=False)
-    spectrum = np.abs(fft.rfft((x - x.mean()) * window)) * 2.0 / window.sum()
-    return fft.rfftfreq(x.size, 1.0 / fs), spectrum
-
-
 def line_amplitude(
     frequency_hz: FloatArray, amplitude: FloatArray, target_hz: float, *, half_width_hz: float
 ) -> float:
@@ -590,11 +561,9 @@ def line_amplitude(
     return float(np.max(np.asarray(amplitude)[mask]))
 
 
-def _strongest_lines(
-    frequency_hz: FloatArray, amplitude: FloatArray, n_lines: int, max_hz: float
-) -> list[dict[str, float]]:
-    keep = (frequency_hz > 0.0) & (frequency_hz <= max_hz)
-    freqs, amps = frequency_hz[keep], amplitude[keep]
+def _strongest_lines(spectrum: Spectrum, n_lines: int, max_hz: float) -> list[dict[str, float]]:
+    keep = (spectrum.frequency_hz > 0.0) & (spectrum.frequency_hz <= max_hz)
+    freqs, amps = spectrum.frequency_hz[keep], spectrum.amplitude[keep]
     peaks, _ = signal.find_peaks(amps)
     order = peaks[np.argsort(amps[peaks])[::-1][:n_lines]]
     return [{"frequency_hz": float(freqs[i]), "amplitude": float(amps[i])} for i in order]
@@ -644,9 +613,8 @@ def summarize_simulation(
     lines = check.integer("n_lines", n_lines, minimum=1)
     env_max = check.positive("envelope_max_hz", envelope_max_hz)
     acc = result.acceleration_x
-    freq, amp = amplitude_spectrum(acc, fs_hz=result.fs_hz)
-    envelope = np.abs(signal.hilbert(acc - acc.mean()))
-    env_freq, env_amp = amplitude_spectrum(envelope, fs_hz=result.fs_hz)
+    spectrum = amplitude_spectrum(acc, fs_hz=result.fs_hz)
+    envelope = amplitude_spectrum(np.abs(signal.hilbert(acc - acc.mean())), fs_hz=result.fs_hz)
     freqs = fault_frequencies(geometry, shaft_speed_hz=result.case.shaft_speed_hz)
     case = result.case
     defect = None
@@ -674,8 +642,8 @@ def summarize_simulation(
             "bsf": freqs.bsf_hz,
             "two_bsf": freqs.two_bsf_hz,
         },
-        "spectral_lines": _strongest_lines(freq, amp, lines, 0.5 * result.fs_hz),
-        "envelope_lines": _strongest_lines(env_freq, env_amp, lines, env_max),
+        "spectral_lines": _strongest_lines(spectrum, lines, 0.5 * result.fs_hz),
+        "envelope_lines": _strongest_lines(envelope, lines, env_max),
         "rms_acceleration_m_s2": float(np.sqrt(np.mean((acc - acc.mean()) ** 2))),
         "load_deflection_factor_n_m15": result.load_deflection_factor_n_m15,
         "finite_ball": result.finite_ball,

@@ -3,7 +3,8 @@
 Modules
 -------
 spectrum
-    ``Spectrum`` and ``amplitude_spectrum``: Hann amplitude spectrum with its axis.
+    ``Spectrum`` and ``amplitude_spectrum``: the amplitude spectrum of model/ (periodic
+    Hann window, coherent gain divided out), with its frequency axis.
 whitening
     ``cepstral_prewhiten``: removes discrete lines and the path's colour.
 envelope

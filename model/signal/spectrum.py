@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft as sfft
+import scipy.signal as ssig
 
-from model._validate import positive, signal_1d
-from model.errors import ParameterError
+from model._validate import integer, positive, signal_1d
 
 
 @dataclass(frozen=True)
@@ -18,10 +18,9 @@ class Spectrum:
     Attributes
     ----------
     frequency_hz : ndarray, shape (m,)
-        Frequency axis, Hz.
+        Frequency axis from 0 to ``fs_hz / 2``, Hz.
     amplitude : ndarray, shape (m,)
-        Peak amplitude of a sinusoid at each bin (Hann window, coherent gain
-        corrected), in the record's unit.
+        Peak amplitude of a sinusoid at each bin, in the record's unit.
     fs_hz : float
         Sampling rate, Hz.
     """
@@ -37,32 +36,40 @@ class Spectrum:
 
 
 def amplitude_spectrum(samples: np.ndarray, *, fs_hz: float, pad_factor: int = 1) -> Spectrum:
-    """Hann-windowed amplitude spectrum of ``samples``.
+    """Hann-windowed one-sided amplitude spectrum of ``samples``.
 
     Parameters
     ----------
-    samples : ndarray, shape (n,)
-        Record, n >= 16.
+    samples : array_like, shape (n,)
+        Record, n >= 16, finite.
     fs_hz : float
         Sampling rate, Hz, > 0.
-    pad_factor : int
-        Zero padding factor >= 1 (interpolates the spectrum, no new resolution).
+    pad_factor : int, default 1
+        1: the record's own bins, ``k fs_hz / n``. Above 1: zero padded to at least
+        ``pad_factor * n`` samples (a fast FFT length), which interpolates the
+        spectrum without adding resolution.
 
     Returns
     -------
     Spectrum
-        Amplitude per bin in the record's unit.
+        A sinusoid of amplitude ``A`` centred on a bin reads ``A`` there, in the
+        record's unit (up to 1.42 dB less between bins: the Hann scalloping loss).
+
+    Raises
+    ------
+    ParameterError
+        Naming the invalid argument.
 
     Notes
     -----
-    ``A(f) = 2 |FFT{w x}| / sum(w)`` with ``w`` the Hann window.
+    ``A(f_k) = 2 |FFT{w (x - mean x)}|_k / sum(w)``, ``f_k = k fs_hz / N``, with ``w``
+    the periodic (DFT-even) Hann window of length n and N the FFT length: the
+    window's coherent gain is divided out, so amplitudes, not powers, are exact.
     """
     fs = positive("fs_hz", fs_hz)
     x = signal_1d("samples", samples)
-    if not isinstance(pad_factor, (int, np.integer)) or pad_factor < 1:
-        raise ParameterError(f"pad_factor must be an integer >= 1, got {pad_factor!r}")
-    w = np.hanning(x.size)
-    n_fft = sfft.next_fast_len(int(pad_factor) * x.size, real=True)
-    amp = np.abs(sfft.rfft((x - x.mean()) * w, n=n_fft)) * (2.0 / w.sum())
-    freq = np.arange(amp.size) * (fs / n_fft)
-    return Spectrum(frequency_hz=freq, amplitude=amp, fs_hz=fs)
+    pad = integer("pad_factor", pad_factor, minimum=1)
+    w = ssig.windows.hann(x.size, sym=False)
+    n_fft = x.size if pad == 1 else sfft.next_fast_len(pad * x.size, real=True)
+    amp = np.abs(sfft.rfft((x - x.mean()) * w, n=n_fft)) * 2.0 / w.sum()
+    return Spectrum(frequency_hz=sfft.rfftfreq(n_fft, 1.0 / fs), amplitude=amp, fs_hz=fs)

@@ -11,7 +11,6 @@ from scipy import integrate
 from model.bearing import (
     BearingGeometry,
     DynamicsParameters,
-    amplitude_spectrum,
     ball_angles,
     ball_contact_forces,
     defect_gap,
@@ -27,6 +26,7 @@ from model.bearing import (
 )
 from model.bearing.simulate import SimulationCase
 from model.errors import ParameterError
+from model.signal import amplitude_spectrum
 
 
 def _zero_crossing_frequency(signal: np.ndarray, fs_hz: float) -> float:
@@ -89,8 +89,9 @@ def test_halving_the_step_changes_bpfo_harmonics_by_under_one_percent(
     assert fine.time_step_s == pytest.approx(coarse.time_step_s / 2)
     bpfo = fault_frequencies(paper_bearing, shaft_speed_hz=20.0).bpfo_hz
     for result_a, result_b in ((coarse, fine),):
-        freq, amp_a = amplitude_spectrum(result_a.acceleration_x, fs_hz=result_a.fs_hz)
-        _, amp_b = amplitude_spectrum(result_b.acceleration_x, fs_hz=result_b.fs_hz)
+        spec = amplitude_spectrum(result_a.acceleration_x, fs_hz=result_a.fs_hz)
+        freq, amp_a = spec.frequency_hz, spec.amplitude
+        amp_b = amplitude_spectrum(result_b.acceleration_x, fs_hz=result_b.fs_hz).amplitude
         for k in range(1, 9):
             a = line_amplitude(freq, amp_a, k * bpfo, half_width_hz=1.5)
             b = line_amplitude(freq, amp_b, k * bpfo, half_width_hz=1.5)

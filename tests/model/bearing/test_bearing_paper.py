@@ -15,13 +15,13 @@ from scipy import signal
 from model.bearing import (
     BearingGeometry,
     SimulationResult,
-    amplitude_spectrum,
     fault_frequencies,
     line_amplitude,
     simulate_batch,
     simulate_response,
     static_load_distribution,
 )
+from model.signal import amplitude_spectrum
 
 F_R = 20.0
 
@@ -29,7 +29,8 @@ F_R = 20.0
 def _harmonics(
     result: SimulationResult, base_hz: float, n: int, *, field: str = "acceleration_x"
 ) -> np.ndarray:
-    freq, amp = amplitude_spectrum(getattr(result, field), fs_hz=result.fs_hz)
+    spec = amplitude_spectrum(getattr(result, field), fs_hz=result.fs_hz)
+    freq, amp = spec.frequency_hz, spec.amplitude
     return np.array(
         [line_amplitude(freq, amp, k * base_hz, half_width_hz=1.5) for k in range(1, n + 1)]
     )
@@ -47,7 +48,8 @@ def bpfi(paper_bearing: BearingGeometry) -> float:
 
 def test_outer_defect_lines_sit_at_bpfo_harmonics(outer_length_runs, bpfo: float) -> None:  # type: ignore[no-untyped-def]
     result = outer_length_runs[1]
-    freq, amp = amplitude_spectrum(result.acceleration_x, fs_hz=result.fs_hz)
+    spec = amplitude_spectrum(result.acceleration_x, fs_hz=result.fs_hz)
+    freq, amp = spec.frequency_hz, spec.amplitude
     band = (freq > 20.0) & (freq < 450.0)
     peaks, _ = signal.find_peaks(np.where(band, amp, 0.0))
     strongest = peaks[np.argsort(amp[peaks])[::-1][:6]]
@@ -72,7 +74,8 @@ def test_outer_defect_acceleration_lines_rise_towards_the_contact_resonance(
     assert np.all(np.diff(lines) > 0)
     k_r = static_load_distribution(paper_bearing, load_n=100.0).radial_stiffness_n_per_m
     resonance_hz = np.sqrt(k_r / 3.0) / (2 * np.pi)
-    freq, amp = amplitude_spectrum(result.acceleration_x, fs_hz=result.fs_hz)
+    spec = amplitude_spectrum(result.acceleration_x, fs_hz=result.fs_hz)
+    freq, amp = spec.frequency_hz, spec.amplitude
     band = freq < 2000.0
     assert freq[band][np.argmax(amp[band])] == pytest.approx(resonance_hz, rel=0.1)
     displacement = _harmonics(result, bpfo, 4, field="displacement_x")
@@ -97,7 +100,8 @@ def test_healthy_bearing_vibrates_at_bpfo_only(
     paper_bearing: BearingGeometry, paper_case, bpfo: float, bpfi: float
 ) -> None:  # type: ignore[no-untyped-def]
     result = simulate_response(paper_bearing, paper_case(None), duration_s=1.0)
-    freq, amp = amplitude_spectrum(result.acceleration_x, fs_hz=result.fs_hz)
+    spec = amplitude_spectrum(result.acceleration_x, fs_hz=result.fs_hz)
+    freq, amp = spec.frequency_hz, spec.amplitude
     varying_compliance = line_amplitude(freq, amp, bpfo, half_width_hz=1.5)
     assert varying_compliance > 100 * np.median(amp)
     assert line_amplitude(freq, amp, bpfi, half_width_hz=1.5) < 1e-3 * varying_compliance
@@ -113,7 +117,8 @@ def inner_run(paper_bearing: BearingGeometry, paper_case) -> SimulationResult:  
 def _strong_lines(
     result: SimulationResult, field: str, low: float, high: float, n: int
 ) -> np.ndarray:
-    freq, amp = amplitude_spectrum(getattr(result, field), fs_hz=result.fs_hz)
+    spec = amplitude_spectrum(getattr(result, field), fs_hz=result.fs_hz)
+    freq, amp = spec.frequency_hz, spec.amplitude
     band = (freq > low) & (freq < high)
     peaks, _ = signal.find_peaks(np.where(band, amp, 0.0))
     return freq[peaks[np.argsort(amp[peaks])[::-1][:n]]]

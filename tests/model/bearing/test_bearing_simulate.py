@@ -14,7 +14,6 @@ from model.bearing import (
     BearingGeometry,
     Defect,
     SimulationCase,
-    amplitude_spectrum,
     effective_defect_depth,
     fault_frequencies,
     get_bearing,
@@ -24,6 +23,7 @@ from model.bearing import (
     summarize_simulation,
 )
 from model.errors import ParameterError
+from model.signal import amplitude_spectrum
 
 
 @pytest.mark.parametrize(
@@ -159,7 +159,8 @@ def test_ball_defect_strikes_at_two_bsf_modulated_at_the_cage_rate() -> None:
     freqs = fault_frequencies(geometry, shaft_speed_hz=30.0)
     acc = result.acceleration_x
     envelope = np.abs(signal.hilbert(acc - acc.mean()))
-    freq, amp = amplitude_spectrum(envelope, fs_hz=result.fs_hz)
+    spec = amplitude_spectrum(envelope, fs_hz=result.fs_hz)
+    freq, amp = spec.frequency_hz, spec.amplitude
     two_bsf = line_amplitude(freq, amp, freqs.two_bsf_hz, half_width_hz=0.5)
     floor = float(np.median(amp[(freq > 20) & (freq < 500)]))
     assert two_bsf > 10 * floor
@@ -180,7 +181,8 @@ def test_inner_defect_modulates_at_the_shaft_rate_outer_does_not(
     shaft_lines = []
     for result in (outer, inner):
         acc = result.acceleration_x
-        freq, amp = amplitude_spectrum(np.abs(signal.hilbert(acc - acc.mean())), fs_hz=result.fs_hz)
+        spec = amplitude_spectrum(np.abs(signal.hilbert(acc - acc.mean())), fs_hz=result.fs_hz)
+        freq, amp = spec.frequency_hz, spec.amplitude
         shaft_lines.append(
             line_amplitude(freq, amp, freqs.shaft_speed_hz, half_width_hz=0.5)
             / np.max(amp[freq > 5])
@@ -231,7 +233,8 @@ def test_paper_start_settles_to_the_equilibrium_start(
 def test_spectrum_helpers() -> None:
     fs = 1000.0
     t = np.arange(1000) / fs
-    freq, amp = amplitude_spectrum(0.3 * np.sin(2 * np.pi * 50.0 * t), fs_hz=fs)
+    spec = amplitude_spectrum(0.3 * np.sin(2 * np.pi * 50.0 * t), fs_hz=fs)
+    freq, amp = spec.frequency_hz, spec.amplitude
     assert line_amplitude(freq, amp, 50.0, half_width_hz=1.0) == pytest.approx(0.3, rel=1e-6)
     with pytest.raises(ParameterError, match="samples"):
         amplitude_spectrum(np.zeros((2, 5)), fs_hz=fs)
@@ -257,7 +260,8 @@ def test_clearance_strengthens_the_varying_compliance_vibration(
     for result, clearance in zip(results, clearances, strict=True):
         # The rotor sinks by the clearance on top of the Hertz deflection.
         assert np.mean(result.displacement_x) > clearance + 3e-6
-        freq, amp = amplitude_spectrum(result.acceleration_x, fs_hz=result.fs_hz)
+        spec = amplitude_spectrum(result.acceleration_x, fs_hz=result.fs_hz)
+        freq, amp = spec.frequency_hz, spec.amplitude
         lines.append(line_amplitude(freq, amp, freqs.bpfo_hz, half_width_hz=1.5))
     assert lines[0] < lines[1] < lines[2]
 

@@ -24,9 +24,23 @@ def test_sinusoid_amplitude_and_frequency(rng: np.random.Generator, pad_factor: 
     assert spec.frequency_hz[-1] == pytest.approx(FS / 2, abs=spec.resolution_hz)
 
 
+def test_a_sinusoid_on_a_bin_reads_its_amplitude_exactly() -> None:
+    # the record's own bins k fs / n, and the periodic window's coherent gain divided out
+    t = np.arange(1000) / 1000.0
+    spec = amplitude_spectrum(0.3 * np.sin(2 * np.pi * 50.0 * t) + 2.0, fs_hz=1000.0)
+    assert spec.frequency_hz.size == 501
+    assert spec.resolution_hz == pytest.approx(1.0, rel=1e-12)
+    assert spec.fs_hz == 1000.0
+    assert spec.frequency_hz[50] == pytest.approx(50.0, rel=1e-12)
+    assert spec.amplitude[50] == pytest.approx(0.3, rel=1e-9)
+    assert spec.amplitude[0] == pytest.approx(0.0, abs=1e-12)  # the mean is removed
+
+
 def test_amplitude_spectrum_rejects_bad_arguments() -> None:
-    with pytest.raises(ParameterError, match="pad_factor"):
+    with pytest.raises(ParameterError, match="pad_factor must be >= 1, got 0"):
         amplitude_spectrum(np.ones(100), fs_hz=FS, pad_factor=0)
+    with pytest.raises(ParameterError, match="pad_factor must be an integer, got True"):
+        amplitude_spectrum(np.ones(100), fs_hz=FS, pad_factor=True)
     with pytest.raises(ParameterError, match="fs_hz"):
         amplitude_spectrum(np.ones(100), fs_hz=float("nan"))
     with pytest.raises(ParameterError, match="samples"):
