@@ -10,6 +10,8 @@ catalogue
     ``get_bearing``.
 kinematics
     Fault frequencies FTF, BPFO, BPFI, BSF (and 2 x BSF) in Hz or in shaft orders.
+rating
+    ``static_load_rating_n``: the ISO 76 basic static load rating C_0.
 contact
     Harris' load-deflection factor K from the elliptic integrals, the Hertz ball forces,
     the static load distribution and the radial stiffness.
@@ -45,6 +47,7 @@ from model.bearing.dynamics import (
 )
 from model.bearing.geometry import BearingGeometry
 from model.bearing.kinematics import FaultFrequencies, fault_frequencies, fault_orders
+from model.bearing.rating import static_load_rating_n
 from model.bearing.simulate import (
     Defect,
     SimulationCase,
@@ -88,5 +91,6 @@ __all__ = [
     "simulate_batch",
     "simulate_response",
     "static_load_distribution",
+    "static_load_rating_n",
     "summarize_simulation",
 ]

@@ -57,7 +57,12 @@ from typing import Any
 import numpy as np
 import scipy.stats as sstats
 
-from model.diagnosis.signatures import HYPOTHESES, REL_FLOOR, Signature, SignatureLibrary
+from model.diagnosis.signatures.library import (
+    HYPOTHESES,
+    REL_FLOOR,
+    Signature,
+    SignatureLibrary,
+)
 from model.errors import ParameterError
 
 __all__ = [

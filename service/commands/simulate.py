@@ -22,8 +22,8 @@ import numpy as np
 from service.commands._common import bearing_geometry, fail, finite_float, positive_float
 
 _COMMAND = "simulate"
-# The signature library's defect depth (model/diagnosis/signatures.py): deep enough that
-# the finite-ball correction, not the depth, sets the dip for L <= 2 mm.
+# The signature library's defect depth (model.diagnosis.signatures.DEFECT_DEPTH_M): deep
+# enough that the finite-ball correction, not the depth, sets the dip for L <= 2 mm.
 DEFAULT_DEPTH_MM = 0.3
 DEFAULT_DURATION_S = 1.0
 DEFAULT_FS_HZ = 20_000.0

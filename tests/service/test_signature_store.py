@@ -41,8 +41,8 @@ def test_store_satisfies_the_model_protocol(app) -> None:
 
 
 def test_signature_library_survives_an_app_restart(settings, monkeypatch) -> None:
-    from model.diagnosis import signatures
     from model.diagnosis.signatures import clear_signature_cache, signature_cache_info
+    from model.diagnosis.signatures import simulate as signatures
     from service.main import create_app
 
     # the signature module's one call of the batched simulator per library
@@ -90,7 +90,8 @@ def test_concurrent_diagnoses_simulate_a_missing_library_once(  # type: ignore[n
 
     from sqlalchemy import delete
 
-    from model.diagnosis import signatures
+    from model.diagnosis.signatures import clear_signature_cache
+    from model.diagnosis.signatures import simulate as signatures
     from service.db import session_scope
     from service.diagnoses.service import run_diagnosis
     from service.orm.diagnoses import SignatureLibraryEntry
@@ -100,7 +101,7 @@ def test_concurrent_diagnoses_simulate_a_missing_library_once(  # type: ignore[n
     # neither the memory nor the database holds the library any more
     with session_scope(app.state.engine) as session:
         session.execute(delete(SignatureLibraryEntry))
-    signatures.clear_signature_cache()
+    clear_signature_cache()
     calls: list[int] = []
     simulate_cases = signatures._simulate_cases
 

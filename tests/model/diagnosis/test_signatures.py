@@ -8,8 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from model.bearing import get_bearing
-from model.diagnosis import signatures as sigmod
+from model.bearing import get_bearing, static_load_rating_n
 from model.diagnosis.signatures import (
     DEFAULT_SIZES_MM,
     MIN_SHAFT_SPEED_HZ,
@@ -23,8 +22,8 @@ from model.diagnosis.signatures import (
     node_key,
     signature_cache_info,
     speed_node_hz,
-    static_load_rating_n,
 )
+from model.diagnosis.signatures import simulate as sigsim
 from model.errors import ParameterError
 
 BEARING = "6205-2RS JEM SKF"
@@ -62,13 +61,13 @@ class _DictStore:
 def counted(monkeypatch):  # type: ignore[no-untyped-def]
     """Count the batched simulator calls made while building libraries."""
     calls = {"n": 0}
-    real = sigmod._simulate_cases
+    real = sigsim._simulate_cases
 
     def counting(*args, **kwargs):  # type: ignore[no-untyped-def]
         calls["n"] += 1
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(sigmod, "_simulate_cases", counting)
+    monkeypatch.setattr(sigsim, "_simulate_cases", counting)
     clear_signature_cache()
     yield calls
     clear_signature_cache()
@@ -190,7 +189,7 @@ def test_speed_nodes_are_eight_an_octave_and_bounded_below(geometry) -> None:
 def test_simulated_length_is_bounded_in_turns_whatever_the_speed() -> None:
     # What the probe found: a library at 1 rpm integrated 8 turns of 60 s at 20 kHz.
     # Now the slowest node is 2 Hz: every node is 8 turns of at most 10,000 samples.
-    from model.diagnosis.signatures import _record_length
+    from model.diagnosis.signatures.simulate import _record_length
 
     steps = []
     for k in range(8, 81):
@@ -213,7 +212,7 @@ def test_library_signatures_match_direct_simulations_at_the_record_speed(geometr
     served = {(s.hypothesis, s.size_mm): s for s in view.signatures}
 
     def direct(f: float) -> dict:  # type: ignore[type-arg]
-        sigs = sigmod._simulate_signatures(geometry, f, (view.loads_n[0],), sizes)
+        sigs = sigsim.simulate_signatures(geometry, f, (view.loads_n[0],), sizes)
         return {(s.hypothesis, s.size_mm): s for s in sigs}
 
     def worst_db(a: Signature, b: Signature, part: str) -> float:

@@ -1,0 +1,84 @@
+"""Reduction of a simulated defect response to its scale-free envelope pattern.
+
+The high-passed acceleration of the defective minus the healthy run is the impulsive
+force on the housing; its squared envelope, read at ``k f_fault`` and
+``k f_fault +/- f_mod``, relative to the strongest harmonic, is what a housing
+accelerometer can check whatever its transfer path.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.fft as sfft
+import scipy.signal as ssig
+
+from model.diagnosis.signatures.library import N_HARMONICS, REL_FLOOR
+from model.errors import SimulationError
+
+# High-pass of the simulated acceleration: 3 x the rotor-bearing mode, 8th order. The
+# lightly damped mode (c = 200 N s/m, ~0.5 % of critical) rings ~100 times the direct
+# response; (1/3)^8 = -76 dB leaves it well below the impacts.
+HIGHPASS_OVER_NATURAL = 3.0
+HIGHPASS_ORDER = 8
+
+
+def highpass_hz(natural_hz: float, fs_hz: float, fault_hz: float) -> float:
+    """Cut-off that keeps the impacts and drops the quasi-static load-zone motion.
+
+    Above the rotor-bearing mode the rotor is mass controlled and its acceleration is
+    the impulsive force on the housing; below it the acceleration follows the slow
+    displacement pattern, which a structural resonance would not see.
+    """
+    cut = HIGHPASS_OVER_NATURAL * natural_hz
+    return float(min(max(cut, 20.0 * fault_hz), 0.25 * fs_hz))
+
+
+def pattern(
+    excitation: np.ndarray,
+    *,
+    fs_hz: float,
+    fault_hz: float,
+    modulation_hz: float,
+    highpass_hz: float,
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Harmonic and sideband amplitudes of the squared envelope of the impacts.
+
+    The squared envelope ``|analytic(high-passed excitation)|^2`` is projected on
+    ``exp(-2 pi i f t)`` at k f_fault and k f_fault +/- f_mod under a Hann window,
+    which is the squared envelope spectrum read exactly at the kinematic lines
+    (the simulator does not slip).
+    """
+    sos = ssig.butter(HIGHPASS_ORDER, highpass_hz, btype="highpass", fs=fs_hz, output="sos")
+    filtered = ssig.sosfiltfilt(sos, excitation)
+    n_fast = sfft.next_fast_len(filtered.size)
+    envelope = np.abs(ssig.hilbert(filtered, N=n_fast)[: filtered.size]) ** 2
+    # The lines of interest lie below (N + 1) f_fault + f_mod: decimate (zero-phase
+    # FIR, flat in that range) before the direct projections, which cost O(n) each.
+    top_hz = (N_HARMONICS + 1) * fault_hz + modulation_hz
+    q = max(1, int(fs_hz / (8.0 * top_hz)))
+    if q > 1:
+        envelope = ssig.decimate(envelope, q, ftype="fir", zero_phase=True)
+    envelope = envelope - envelope.mean()
+    n = envelope.size
+    t = np.arange(n) * (q / fs_hz)
+    weighted = envelope * np.hanning(n)
+    k = np.arange(1, N_HARMONICS + 1)
+
+    def amp(freqs: np.ndarray) -> np.ndarray:
+        # Elementwise products, not a BLAS matrix-vector call: this is tiny, and a
+        # threaded BLAS on a busy machine costs more than the arithmetic.
+        phase = 2.0 * np.pi * np.outer(freqs, t)
+        return np.hypot(
+            (np.cos(phase) * weighted).sum(axis=1), (np.sin(phase) * weighted).sum(axis=1)
+        )
+
+    carriers = amp(k * fault_hz)
+    sides = 0.5 * (amp(k * fault_hz - modulation_hz) + amp(k * fault_hz + modulation_hz))
+    norm = float(carriers.max())
+    if not math.isfinite(norm) or norm <= 0.0:
+        raise SimulationError("the simulated defect produced no impacts (flat envelope)")
+    rel_h = np.maximum(carriers / norm, REL_FLOOR)
+    rel_s = np.maximum(sides / norm, REL_FLOOR)
+    return tuple(float(v) for v in rel_h), tuple(float(v) for v in rel_s)
