@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
@@ -240,8 +241,9 @@ def diagnose(
     for family, why in blind.items():
         weak.setdefault(family, why)
     notes.extend(f"{family}: {why}" for family, why in weak.items())
+    strength = _strengths(sig, weak)
     matches = _match(evidence, geometry, fr, load_n, signature_store) if model_matching else None
-    verdict = _decide(sig, weak, matches, notes)
+    verdict = _decide(sig, strength, matches, notes)
     n_revs = x.n_samples / fs * fr
     if verdict == "healthy" and n_revs < MIN_REVOLUTIONS_HEALTHY:
         # Absence of evidence in a few revolutions is no evidence of health.
@@ -252,7 +254,7 @@ def diagnose(
         verdict = "no_call"
     conf = calibrated_confidence(
         verdict,
-        {f: v for f, v in sig.items() if f not in weak},
+        {f: v for f, v in sig.items() if strength[f].at_face_value},
         speed_refined=speed.refined,
         n_revolutions=n_revs,
         decoy_p=decoy_p.get(verdict, 1.0),
@@ -266,6 +268,7 @@ def diagnose(
         scan,
         evidence,
         sig,
+        strength,
         weak,
         decoy_p,
         matches,
@@ -362,10 +365,30 @@ class _View:
     weak: dict[str, str]
     decoy_p: dict[str, float]
 
+
+class Strength(Enum):
+    """Where a family's evidence stands in the decision."""
+
+    COUNTS = "counts"  # significant, and no reason not to count: it may make the call
+    WEAK = "weak"  # significant by its lines, but it does not count (why: in ``weak``)
+    SILENT = "silent"  # not significant, but this record could not have shown it
+    ABSENT = "absent"  # not significant
+
     @property
-    def counted(self) -> list[str]:
-        """Families significant by their lines (weak ones included)."""
-        return [f for f, v in self.sig.items() if v >= _THRESHOLD]
+    def at_face_value(self) -> bool:
+        """Whether the family's significance enters the confidence as measured."""
+        return self in (Strength.COUNTS, Strength.ABSENT)
+
+
+def _strengths(sig: dict[str, float], weak: dict[str, str]) -> dict[str, Strength]:
+    """Each family's ``Strength`` from its significance and the reasons it is ``weak``."""
+    out = {}
+    for family in {**sig, **weak}:
+        if sig.get(family, 0.0) >= _THRESHOLD:
+            out[family] = Strength.WEAK if family in weak else Strength.COUNTS
+        else:
+            out[family] = Strength.SILENT if family in weak else Strength.ABSENT
+    return out
 
 
 def _weigh(scan: BandScan, specs: tuple[FamilySpec, ...], fr: float, tol: float) -> _View:
@@ -487,23 +510,28 @@ def _race_comb_explaining_ball(
 
 
 def _decide(
-    sig: dict[str, float], weak: dict[str, str], matches: MatchResult | None, notes: list[str]
+    sig: dict[str, float],
+    strength: dict[str, Strength],
+    matches: MatchResult | None,
+    notes: list[str],
 ) -> str:
-    """The verdict from the families that count (significant and not ``weak``).
+    """The verdict from the families that count (``Strength.COUNTS``).
 
-    None counts -> ``healthy``, or ``no_call`` when a significant family was left
-    out as weak (something is there that cannot be called). One counts, or one
+    None counts -> ``healthy``, or ``no_call`` when a family is ``WEAK`` (something
+    is there that cannot be called) or ``SILENT`` (the record could not have shown
+    it). One counts, or one
     leads the next by ``MARGIN_DECADES`` -> that family. Otherwise the simulated
     signatures decide when one hypothesis matches ``MATCH_RATIO`` times better,
     else ``no_call`` (contradictory).
     """
     strong = sorted(
-        ((f, v) for f, v in sig.items() if v >= _THRESHOLD and f not in weak),
+        ((f, v) for f, v in sig.items() if strength[f] is Strength.COUNTS),
         key=lambda kv: kv[1],
         reverse=True,
     )
     if not strong:
-        return "no_call" if weak else "healthy"
+        unsure = any(st in (Strength.WEAK, Strength.SILENT) for st in strength.values())
+        return "no_call" if unsure else "healthy"
     best, s1 = strong[0]
     if len(strong) > 1 and s1 - strong[1][1] < MARGIN_DECADES:
         second = strong[1][0]
@@ -552,6 +580,7 @@ def _assemble(
     scan: BandScan,
     found: dict[str, FamilyEvidence],
     sig: dict[str, float],
+    strength: dict[str, Strength],
     weak: dict[str, str],
     decoy_p: dict[str, float],
     matches: MatchResult | None,
@@ -564,7 +593,7 @@ def _assemble(
     evidence = tuple(
         EvidenceLine(ev.family, h.harmonic, h.expected_hz, h.found_hz, h.snr_db)
         for ev in found.values()
-        if sig[ev.family] >= _THRESHOLD and ev.family not in weak
+        if strength[ev.family] is Strength.COUNTS
         for h in ev.harmonics
         if not h.coincident
     )

@@ -293,3 +293,15 @@ def test_diagnose_rejects_nan_samples() -> None:
     x[5] = np.inf
     with pytest.raises(ParameterError, match="samples"):
         diagnose(x, fs_hz=FS, geometry=get_bearing(BEARINGS[0]), shaft_speed_hz=1800.0 / 60.0)
+
+
+def test_family_strength_is_typed_from_significance_and_weakness() -> None:
+    from model.diagnosis.classify import Strength, _strengths
+
+    sig = {"outer": 5.0, "inner": 4.0, "ball": 0.5}
+    weak = {"inner": "significant only through one line", "ball": "on a shaft harmonic"}
+    strength = _strengths(sig, weak)
+    assert strength == {"outer": Strength.COUNTS, "inner": Strength.WEAK, "ball": Strength.SILENT}
+    assert [f for f, st in strength.items() if st.at_face_value] == ["outer"]
+    assert _strengths({"outer": 0.1}, {}) == {"outer": Strength.ABSENT}
+    assert Strength.ABSENT.at_face_value
