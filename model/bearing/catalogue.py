@@ -3,19 +3,14 @@
 Entries
 -------
 ``6305 (Patil 2010)``
-    The bearing of Patil et al. (2010). Their Table 1 is not in our copy; their stated
-    frequencies fix Z = (BPFO + BPFI) / f_r = 7 and (d/D) cos(alpha) = 0.26 (which also
-    gives their cage speed of 46.5 rad/s at 1200 rpm). We take alpha = 0 and the pitch
-    diameter D = 44.0 mm (the mean of bore 25 mm and outside diameter 62 mm is 43.5 mm;
-    a 6305's ball set sits a little outside that mean), so d = 0.26 D = 11.44 mm, close to
-    the 11.5 mm (29/64 in) balls a 6305 usually carries. The entry carries the paper's
-    K = 8.37536e9 N/m^1.5 so that simulations reproduce the paper; Harris' method on this
-    geometry with the default conformities (0.52) gives a K 1.33 times larger
-    (see :mod:`model.bearing.contact`), a difference that the unknown groove radii of the
-    paper account for.
+    The bearing of Patil et al. (2010). Their stated frequencies fix
+    Z = (BPFO + BPFI) / f_r = 7 and (d/D) cos(alpha) = 0.26; with alpha = 0 and the
+    pitch diameter D = 44.0 mm (a little outside the mean of bore and outside
+    diameter), d = 11.44 mm, close to the 11.5 mm balls a 6305 usually carries. It
+    carries the paper's K = 8.37536e9 N/m^1.5 (see :mod:`model.bearing.contact`).
 ``6205-2RS JEM SKF``, ``6203-2RS JEM SKF``
     The drive-end and fan-end bearings of the Case Western Reserve University bearing
-    data centre (shared/data/cwru/bearings.csv, from the CWRU bearing-information page).
+    data centre, as its bearing-information page gives them.
 ``ZA-2115 Rexnord``
     The double-row bearing of the IMS/NASA run-to-failure data set (Qiu, Lee, Lin, Yu,
     J. Sound Vib. 289 (2006) 1066-1090): 16 rolling elements per row, d = 0.331 in,

@@ -19,15 +19,10 @@ with K, E the complete elliptic integrals (``scipy.special.ellipk``/``ellipe`` t
 parameter m = e^2); no table is read. The two contacts of a ball act in series:
 K = [ (1/K_i)^(1/n) + (1/K_o)^(1/n) ]^(-n), n = 3/2.
 
-K of the paper's 6305
----------------------
-For the catalogue 6305 (d = 11.44 mm, D = 44 mm, Z = 7) with both groove conformities
-0.52 this method gives K = 1.11e10 N/m^1.5, 1.33 times the 8.37536e9 that Patil et al.
-(2010) state. The paper's Table 1 (groove radii, ball and pitch diameters) is not in our
-copy. K falls as the grooves open up: 1.23e10 at f = 0.515, 9.7e9 at 0.53, 8.8e9 at 0.54,
-8.2e9 at 0.55, so the paper's value is what conformities of about 0.547 give (or tighter
-grooves with a smaller ball). The catalogue 6305 therefore carries the paper's K, so that
-simulations reproduce the paper; every other bearing uses the K computed here.
+The catalogue 6305 carries the K that Patil et al. (2010) state (8.37536e9 N/m^1.5,
+what this method gives for groove conformities of about 0.547; their Table 1 is not
+available), so that its simulations reproduce the paper; every other bearing uses the K
+computed here.
 """
 
 from __future__ import annotations

@@ -1,57 +1,30 @@
 """The simulator driver: defects, cases, results; ``simulate_response``/``simulate_batch``.
 
-Decisions
----------
-* Time step: at most ``max_step_deg`` = 0.1 deg of shaft rotation per RK4 step, as in
-  Patil et al. (2010) (13.9 us at 1200 rpm), shortened so that a whole number of steps
-  fits in one output interval 1 / fs_hz; the output needs no interpolation.
-* Start and transient: by default the rotor starts at rest in the static equilibrium of
-  its initial ball set (defect included), and the first ``transient_s`` (default
-  10 M / c, five time constants of the free decay, at most 1 s) is integrated and
-  dropped. ``initial_state="paper"`` starts at the paper's x0 = y0 = 1 um instead.
-* Defect position: ``Defect.position_rad`` is the angle of the defect's centre at t = 0;
-  0 is under the load (+x). An inner-race defect turns with the shaft from there.
-* Finite ball size (``finite_ball``, default True): a ball of radius r cannot follow a dip
-  shorter than its curvature allows; over a defect of length L its centre drops at most
-  r - sqrt(r^2 - (L/2)^2) (5.5 um for L = 0.5 mm, r = 5.7 mm), so the dip the ball
-  follows is the half-sine of depth min(H_D, r - sqrt(r^2 - (L/2)^2)) (after
-  Moazen-Ahmadi, Petersen, Howard, MSSP 2015). The paper follows the full 0.1 mm dip
-  whatever the length, which only a defect longer than 2.1 mm allows; pass
-  ``finite_ball=False`` to reproduce it. Signatures for diagnosis should keep it on:
-  real spalls and EDM notches are short compared with the ball, and without the
-  correction the simulated impact grows with depth that the ball never reaches.
-* Reproducibility: there is no randomness; the same call gives bit-identical results,
-  and a case gives the same result alone or inside a batch.
+Validate, derive the parameters, integrate the Patil et al. (2010) 2-DOF model with a
+fixed-step RK4 kernel, and return the results.
 
-Findings against the paper (6305, 100 N, 1200 rpm, 0.1 mm deep defect, ``finite_ball=False``)
-------------------------------------------------------------------------------------------
-* Outer-race defect: lines at BPFO = 51.8 Hz and its harmonics only; they grow with the
-  defect length over 0.2-2 mm and are largest with the defect under the load (0 deg),
-  falling at 45 and 90 deg; at 135 and 180 deg, outside the zero-clearance load zone,
-  the defect meets no loaded ball and the response is that of the healthy bearing.
-* The paper's largest line is 2 x BPFO = 103.6 Hz. Here the acceleration lines rise
-  with harmonic order up to the contact resonance sqrt(k_r / M) / 2 pi = 578 Hz (at
-  100 N); in displacement the lines are of similar size, BPFO the largest of the first
-  four. Each ball passage unloads and reloads the ball within about a millisecond, a
-  short force pulse whose lines are nearly flat over the first harmonics: below the
-  resonance the displacement follows the force (lines of similar size) and the
-  acceleration rises as f^2;
-  no choice of ours singles out 2 x BPFO. The paper does not give its record length,
-  window or transient removal, nor whether its spectra are of displacement, velocity or
-  acceleration, which can account for the difference.
-* Faithful deep defects of 1 mm and longer at 100 N throw the rotor off its balls (x
-  goes negative): it rattles in the bearing, the response is chaotic from one impact to
-  the next, and BPFO-line amplitudes change by ~10-20 % with the step size although
-  their growth with length stands. The time-step checks (halving changes the BPFO lines
-  by < 1 %) hold in the regular regime: finite-ball defects, or faithful ones up to
-  0.5 mm.
-* Inner-race defect: lines at k BPFI +/- m f_r (BPFI = 88.2 Hz, f_r = 20 Hz), the
-  defect passing through the load zone once a turn. Of the paper's lines, 88.79 Hz is
-  BPFI (0.7 % off) and 353.3 Hz is 4 x BPFI (352.8 Hz): both reproduced as strong lines.
-  308.9 Hz (BPFI + 11 f_r = 308.2 Hz) and 397.7 Hz (about 2 BPFI + 11 f_r = 396.4 Hz) are
-  eleven shaft orders away from their carrier and are not among the strong simulated
-  lines, whose neighbours there are 4 BPFI - 2 f_r = 312.8 Hz and 4 BPFI + 2 f_r =
-  392.8 Hz / 5 BPFI - 2 f_r = 401.0 Hz.
+* Time step: at most ``max_step_deg`` (0.1 deg of shaft rotation, as in the paper),
+  shortened so that a whole number of steps fits in one output interval ``1 / fs_hz``.
+* Start: at rest in the static equilibrium of the initial ball set (defect included);
+  the first ``transient_s`` (default ``10 M / c``, at most 1 s) is integrated and
+  dropped. ``initial_state="paper"`` starts at the paper's x0 = y0 = 1 um.
+* Defect: ``Defect.position_rad`` is the angle of its centre at t = 0 (0 under the
+  load, +x); an inner-race defect turns with the shaft.
+* Finite ball size (``finite_ball``, default True): over a defect of length L a ball
+  of radius r drops at most ``r - sqrt(r^2 - (L/2)^2)``, so the dip it follows is the
+  half-sine of depth ``min(H_D, r - sqrt(r^2 - L^2/4))`` (Moazen-Ahmadi et al. 2015).
+  ``finite_ball=False`` follows the full depth, as the paper does.
+* No randomness: a call is bit-reproducible, and a case gives the same result alone
+  or inside a batch.
+
+References
+----------
+Patil M.S., Mathew J., Rajendrakumar P.K., Desai S., "A theoretical model to predict
+the effect of localized defect on vibrations associated with ball bearing", Int. J.
+Mech. Sci. 52 (2010) 1193-1201.
+Moazen-Ahmadi A., Petersen D., Howard C., "A nonlinear dynamic vibration model of
+defective bearings - The importance of modelling the finite size of rolling
+elements", MSSP 52-53 (2015) 309-326.
 """
 
 from __future__ import annotations

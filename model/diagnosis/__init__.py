@@ -7,9 +7,14 @@ result
     ``ALGORITHM_VERSION``.
 classify
     ``diagnose``: runs the pipeline (speed, bands, evidence, matching) and decides.
-signatures, match, sizing
-    Simulator-predicted signature library, the match score per hypothesis and
-    the size estimate (owned by the signature work; see their docstrings).
+calibration
+    The confidence: a logistic model fitted on a simulated bank.
+signatures
+    The simulator-predicted signature library (a package, one module per job).
+match
+    The match score of each hypothesis against a library.
+entry_exit, sizing
+    The entry-to-exit delay of the ball passes and the defect size from it.
 """
 
 from model.diagnosis.classify import diagnose

@@ -1,38 +1,26 @@
 """``diagnose``: one record in, one ``Diagnosis`` out.
 
-Pipeline
---------
-1. Speed: ``refine_speed`` on the raw record's FFT (nominal flagged as
-   fallback); the slip search range is 2 % plus twice the relative speed
-   uncertainty, at most 5 %.
-2. Kinematics: FTF, BPFO, BPFI, BSF at the refined speed (``model.bearing``).
-3. Cepstral pre-whitening (the raw record was tried as a second view and
-   dropped: beats between its discrete lines look like envelope lines), then
-   every band of the 1/3-binary tree is searched
-   for three combs (``select_bands``): outer = BPFO harmonics; inner = BPFI
-   harmonics with +/- f_r sidebands; ball = 2 x BSF harmonics with +/- FTF
-   sidebands. Each family keeps its most significant band.
-4. Record quality (``model.signal.quality``): a failing flag -> ``no_call``.
-5. A family counts when it is significant (``FALSE_ALARM_PROBABILITY`` after
-   the search over slip, bands and families; shaft lines and their flanks score
-   as noise) and is not weak: it survives losing its strongest line and keeps
-   its carriers (``ROBUST_P``), beats its decoy combs (``DECOY_P``), rests on
-   lines of its own (ball, ``_race_comb_explaining_ball``) and can be told
-   from a shaft harmonic (``_indistinguishable``). None counts -> ``healthy``
-   (``no_call`` when a weak one was there, or fewer than
-   ``MIN_REVOLUTIONS_HEALTHY`` revolutions); one, or one ahead by
-   ``MARGIN_DECADES`` -> that family; else model matching decides (score
-   ratio >= ``MATCH_RATIO``) or ``no_call`` (contradictory).
-6. Model matching (``model_matching=True``): match scores per hypothesis from
-   the simulated signature library (``match.score_signatures``), reported as
-   shares that sum to 1.
-7. Size (outer, inner, ball verdicts): the entry-to-exit delay on the
-   verdict's band (``sizing.estimate_size``), or "smaller than X".
+1. Speed: refined from shaft-rate lines of the raw record (``refine_from_spectrum``);
+   the slip search range widens with its uncertainty (at most ``MAX_TOLERANCE``).
+2. Kinematics at that speed, then the cepstrally whitened record's 1/3-binary tree of
+   bands is searched for three combs (``scan_spectrum``): BPFO harmonics; BPFI
+   harmonics with +/- f_r sidebands; 2 x BSF harmonics with +/- FTF sidebands.
+3. Record quality (``model.signal.quality``): a failing flag makes a ``no_call``.
+4. Each family gets a ``Strength``: it counts when it is significant after the search
+   correction and survives losing its strongest line, keeps its carriers, beats its
+   decoy combs, rests on lines of its own (ball) and can be told from a shaft
+   harmonic. None counts: ``healthy`` (``no_call`` when one was weak or could not be
+   seen, or the record is too short); one, or one ahead by ``MARGIN_DECADES``: that
+   family; else the simulated signatures decide (``MATCH_RATIO``) or ``no_call``.
+5. Size of a fault from the entry-to-exit delay on its band (``sizing``).
 
-Confidence
+The confidence is the probability that the verdict is right, from a logistic model
+fitted on a simulated bank (``model.diagnosis.calibration``); 0 for ``no_call``.
+
+References
 ----------
-The probability that the verdict is right, from a logistic model fitted on a
-simulated bank (``model.diagnosis.calibration``); 0 for ``no_call``.
+Randall R.B., Antoni J., "Rolling element bearing diagnostics - A tutorial", MSSP 25
+(2011) 485-520.
 """
 
 from __future__ import annotations
@@ -93,14 +81,11 @@ MATCH_RATIO = 2.0
 # Harmonics per comb. The unmodulated outer-race comb takes up to 6 (the
 # harmonics the signature library predicts, ``signatures.N_HARMONICS``) where
 # the band reaches them: its impacts are nearly periodic, so its energy spreads
-# over many harmonics, and on simulated impulse trains 15-19 dB below the noise
-# 6 harmonics detect several times more records than 3 with no false alarm on
-# noise with shaft and carrier lines. The inner and ball combs keep the first
-# three (Randall & Antoni 2011) with +/- 1 sideband each: beyond the third
-# harmonic their terms cover the spectrum at f_r or FTF spacing, and a comb
-# that dense matches any line pattern. Every band holds the first three
-# harmonics of each comb (``bandselect.BAND_HARMONICS``): about 17 f_r, within
-# a 750 Hz band of a 12 kHz record at 1800 rpm.
+# over many harmonics. The inner and ball combs keep the first three (Randall &
+# Antoni 2011) with +/- 1 sideband each: beyond the third harmonic their terms
+# cover the spectrum at f_r or FTF spacing, and a comb that dense matches any
+# line pattern. Every band holds the first three harmonics of each comb
+# (``bandselect.BAND_HARMONICS``).
 N_HARMONICS_OUTER = 6
 N_HARMONICS_MODULATED = 3
 # Relative slip search range widens by the speed uncertainty, up to the top of
@@ -115,9 +100,9 @@ MIN_REVOLUTIONS_HEALTHY = 20.0
 # search spans +/- 12 % so that a line at the edge still has its neighbourhood.
 SPEED_SEARCH_FRACTION = 0.12
 # Longer records are analysed in equal blocks of at most this many samples
-# (10.9 s at 48 kHz, 43.7 s at 12 kHz), the envelope spectra of the blocks
-# averaged: the memory a diagnosis holds stays that of one block (~35 MiB),
-# whatever the record's length, and nothing of the record is left out.
+# (10.9 s at 48 kHz), the envelope spectra of the blocks averaged: the memory a
+# diagnosis holds stays that of one block whatever the record's length, and
+# nothing of the record is left out.
 MAX_BLOCK_SAMPLES = 2**19
 
 
@@ -214,9 +199,8 @@ def diagnose(
     )
 
     # Only the whitened record: the raw one's discrete machine lines beat with each
-    # other into envelope lines (searched as a second view when the whitened one
-    # showed nothing that counts, it turned outer-race records into confident inner
-    # calls), so strictly periodic impacts, discrete lines too, are a known limit.
+    # other into envelope lines. Strictly periodic impacts, discrete lines too, are
+    # flattened with them: a known limit (README).
     whitened = map(whitened_spectrum, prepended(raw, raws))
     del raw  # freed once the scan has moved past the first block
     scan = scan_spectrum(

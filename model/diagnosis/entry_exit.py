@@ -1,42 +1,20 @@
 """Entry-to-exit time of a rolling element over a localized defect.
 
-A ball that meets a defect changes its load twice: where it enters (the race
-falls away under it) and where it leaves (it is reloaded at the far edge). Each
-change rings the structure, so a ball pass holds two onsets of energy in the
-band, ``dt`` apart (Sawalhi & Randall 2011; the Hertzian simulator of
-``model.bearing`` shows the same pair, ``L / v`` apart, with the rotor bouncing
-in between).
-
-Measurement (:func:`measure_entry_exit`)
-----------------------------------------
-1. The complex envelope of the diagnosis band (``band_envelope``).
-2. Ball passes: peaks of the squared envelope at least 0.6 fault periods apart,
-   the stronger half kept (inner-race passes outside the load zone carry noise),
-   at most ``_MAX_PASSES``.
-3. Synchronous average: each pass' squared envelope (``+/- 1.25 dt_max``, scaled
-   by its peak) aligned on the running average by cross-correlation (two
-   rounds: a pass whose strongest event is the entry lines up with one whose is
-   the exit), then averaged; ``tau``, the ringing time, from its decay.
-4. Onsets: rises of the envelope over one onset width ``1 / B``, tested over
-   passes (one-sided z, Bonferroni over the segment); the strongest, and the
-   farthest other within ``dt_max`` that is at least ``_MIN_RISE_SHARE`` of it.
-   ``dt`` is their separation; it counts only if at least ``dt_min`` and if each
-   half of the passes shows the same pair (within the timing width) on its own.
-5. Timing width: ``2 / B`` plus one envelope sample, each side.
-
-Resolution
-----------
-``dt_min = 4 / B``: two onset widths for each onset. The ringing time does not
-limit the onset timing (a later onset rises on the earlier one's tail), but is
-reported. ``dt_max = 0.4`` fault periods: longer delays reach the next pass.
-Both the constants and the method were set on simulated records (the simulator
-through a housing mode, and synthetic step + impulse pairs), never on measured ones.
+A ball that meets a defect changes its load twice, where it enters and where it is
+reloaded at the far edge; each change rings the structure, so a ball pass holds two
+onsets of energy in the band, ``dt`` apart (the Hertzian simulator of
+``model.bearing`` shows the same pair, ``L / v`` apart). ``measure_entry_exit``
+averages the strongest ball passes of the band's squared envelope, aligned on each
+other, and takes ``dt`` as the separation of two significant onsets that each half of
+the passes repeats. Separable delays lie between ``4 / B`` (two onset widths for each
+onset, B the band width) and 0.4 fault periods (the next pass). The constants were
+set on simulated records only.
 
 References
 ----------
-Sawalhi N., Randall R.B., "Vibration response of spalled rolling element
-bearings: observations, simulations and signal processing techniques to track
-the spall size", MSSP 25 (2011) 846-870.
+Sawalhi N., Randall R.B., "Vibration response of spalled rolling element bearings:
+observations, simulations and signal processing techniques to track the spall size",
+MSSP 25 (2011) 846-870.
 """
 
 from __future__ import annotations
@@ -221,8 +199,14 @@ def measure_entry_exit(
 
     Notes
     -----
-    ``dt`` is the separation of two significant onsets of the averaged squared
-    envelope, ``4 / B <= dt <= dt_max`` (module docstring).
+    Ball passes are the squared envelope's peaks at least 0.6 fault periods apart, the
+    stronger half kept (at most ``_MAX_PASSES``); each is scaled by its peak, aligned
+    on the running average by cross-correlation (two rounds) and averaged. Onsets are
+    rises over one onset width ``1 / B``, tested over the passes (one-sided z,
+    Bonferroni over the segment): the strongest, and the farthest other within
+    ``dt_max`` of at least ``_MIN_RISE_SHARE`` of it. ``dt`` is their separation; it
+    counts when ``4 / B <= dt <= dt_max`` and each half of the passes shows the same
+    pair on its own. The interval is ``2 / B`` plus one envelope sample each side.
     """
     if not isinstance(spectrum, RecordSpectrum):
         raise ParameterError(f"spectrum must be a RecordSpectrum, got {type(spectrum).__name__}")

@@ -1,50 +1,27 @@
 """Score fault hypotheses by how well measured evidence matches simulated signatures.
 
-The measured side is :class:`model.signal.evidence.FamilyEvidence` (one per family:
-harmonic lines k = 1..K with their power and SNR in the averaged squared envelope
-spectrum, and for inner and ball the sidebands at +/- m f_mod). The predicted side
-is a :class:`model.diagnosis.signatures.SignatureLibrary`.
+Measured: one :class:`model.signal.evidence.FamilyEvidence` per family. Predicted: a
+:class:`model.diagnosis.signatures.SignatureLibrary`. Per hypothesis h and signature s
+(size, load), SES line amplitudes (square roots of the powers, floor subtracted) are
+compared in natural logs, as the signature is a pattern of amplitude ratios:
 
-The comparison, per hypothesis h, signature s (size, load) and nuisance corner f_c
-------------------------------------------------------------------------------------
-Amplitudes are compared as natural logs of SES *amplitudes* (square roots of the
-measured line powers, noise floor subtracted), because the signature is a pattern
-of amplitude ratios:
+* harmonics: ``ln a_k = c + ln A_k(s) + ln(1 - k f / B) + ln H(k f; f_c)``, with a free
+  offset c (the transfer gain), the known shaping of a burst's squared envelope by a
+  band of width B, and ``H = 1 / sqrt(1 + (f / f_c)^2)`` the squared envelope of a
+  decaying structural ring, f_c profiled over ``CORNER_ORDERS`` x f_fault;
+* sidebands (inner, ball): ``ln(b_k / a_k) = ln(B_k(s) / A_k(s))`` where the carrier
+  is detected, the prediction floored at ``SIDEBAND_RATIO_FLOOR`` (the machine's own
+  shaft-rate modulation);
+* lines not detected are upper bounds; lines on a shaft harmonic are not used;
+  detected lines of the other families that h's comb does not explain count against
+  h as residuals against "absent".
 
-* **Harmonics.** ``ln a_k = c + ln A_k(s) + ln D(k f) + ln H(k f; f_c)``, with
-  ``D(f) = 1 - f / B`` the known effect of demodulating in a band of width B on the
-  squared envelope of a short burst, a free offset c
-  (the unknown transfer gain) and ``H(f) = 1 / sqrt(1 + (f / f_c)^2)``, the squared
-  envelope of an exponentially decaying structural ring (time constant
-  ``1 / (pi f_c)``), whose damping is unknown: f_c is profiled over
-  :data:`CORNER_ORDERS` x f_fault (f_c = inf: no decay).
-* **Sidebands** (inner, ball): ``ln(b_k / a_k) = ln(B_k(s) / A_k(s))`` at each
-  harmonic with a detected carrier. Neighbouring lines share the transfer path, so
-  no nuisance enters (tolerance :data:`SIDEBAND_TOLERANCE_DB`). The model knows
-  nothing of the machine's own shaft-rate modulation (unbalance, misalignment), so
-  predicted ratios are floored at :data:`SIDEBAND_RATIO_FLOOR`.
-* Lines not detected (power ratio below the 1 % noise quantile) are upper bounds:
-  they cost only if the prediction lies above them. Lines on a shaft harmonic
-  (``coincident``) are not used.
-
-Each residual is divided by ``sigma = sqrt(sigma_model^2 + sigma_meas^2)``, with
-sigma_model = :data:`MODEL_TOLERANCE_DB` (the simulator is a rigid rotor and the
-housing is not) and sigma_meas from the chi-square spread of the averaged SES, and
-enters a Huber loss so that one stray machine line cannot dominate.
-
-* **Lines the hypothesis cannot explain.** Detected, non-shaft lines of the other
-  families that lie neither on h's harmonics nor (for a modulated h) on its
-  sidebands are residuals against "absent" (one-sided, same tolerance). An inner-race
-  record seen as outer leaves BPFI and its sidebands unexplained, even where
-  2 x BPFI falls on 3 x BPFO (0.7 % apart on a 6205).
-
-Scores
-------
-``fit = exp(-loss_min / (2 n))`` (n = residuals used): 1 for a perfect pattern,
-``exp(-1/2)`` at one sigma per line. ``presence`` maps the family's false-alarm
-probability to 0-1 (0.5 at ``FALSE_ALARM_PROBABILITY``). ``score = presence * fit``.
-The posterior over sizes (log-uniform prior on the grid, loads and corners
-marginalised) feeds :mod:`model.diagnosis.sizing`.
+Residuals are divided by ``sqrt(sigma_model^2 + sigma_meas^2)`` (``MODEL_TOLERANCE_DB``;
+the chi-square spread of the averaged SES) and enter a Huber loss, so that one stray
+machine line cannot dominate. ``fit = exp(-loss_min / (2 n))`` over n residuals,
+``presence`` maps the family's false-alarm probability to 0-1 (0.5 at
+``PRESENCE_LOG10_P``), ``score = presence * fit``; each match also carries the posterior
+over the size grid (loads and corners marginalised).
 """
 
 from __future__ import annotations

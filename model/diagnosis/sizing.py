@@ -1,29 +1,17 @@
 """Defect length from the entry-to-exit delay, or the bound the record sets on it.
 
-The Hertzian simulator is the forward model: a ball crossing a defect of length
-``L`` at the contact speed ``v`` unloads at the entry edge and is reloaded at the
-exit edge ``L / v`` later (``model.bearing.simulate``: the dip the ball follows
-spans the defect), so the predicted event sequence is a pair of responses
-``L / v`` apart, and the length whose prediction matches the measured delay
-(:func:`model.diagnosis.entry_exit.measure_entry_exit`) is ``L = v dt``. A ball
-over a defect deeper than it can drop pivots on the entry edge and strikes the
-exit edge when its centre is half-way (``dt = L / (2 v)``, Sawalhi & Randall
-2011), a geometry the half-sine dip leaves out; the record does not tell the
-depth, so the interval's upper end takes ``L = 2 v dt``.
+In the Hertzian simulator (``model.bearing.simulate``) a ball crossing a defect of
+length L at the contact speed v unloads at the entry edge and is reloaded at the exit
+edge L / v later, so the measured delay (``entry_exit.measure_entry_exit``) gives
+``L = v dt``, with v from the measured fault rate (slip included). A ball that pivots
+into a defect deeper than its drop strikes the exit edge half-way (Sawalhi & Randall
+2011); the record does not tell the depth, so the interval reaches ``2 v dt``. A
+delay the record cannot resolve, or no repeated pair of onsets, gives the bound
+"smaller than X" with ``X = 2 v dt_min``.
 
-``v`` comes from the measured fault rate (``contact_speed_m_s``: slip is in it);
-its uncertainty combines the shaft-speed uncertainty, the fault line's bin and a
-1 % pass-to-pass slip (Patil et al. 2010 report 1-2 %).
-
-Resolution
+References
 ----------
-A delay shorter than the record resolves (``EventTiming.resolution_s``, from the
-band and the ringing time) cannot be told from none: the size is then reported as
-a bound, ``size_mm`` None, ``interval_mm = (0, X)`` with ``X = 2 v dt_min`` (the
-longest defect whose delay would still be unresolved under either geometry),
-``below_resolution`` True and the basis saying why. The same holds when no echo
-is significant. Nothing caps the size from above but the ball spacing (the delay
-searched is at most 0.4 fault periods).
+Sawalhi N., Randall R.B., MSSP 25 (2011) 846-870 (see ``entry_exit``).
 """
 
 from __future__ import annotations

@@ -1,43 +1,18 @@
 """Measured evidence: fault-frequency line families in an averaged envelope spectrum.
 
-This module is the contract between the signal analysis and the diagnosis
-(``model.diagnosis.classify``, ``signatures``, ``match``, ``sizing``). Shapes:
+The contract between the signal analysis and the diagnosis: ``FamilyEvidence`` (one
+per family, its ``HarmonicLine``s and their ``Sideband``s). Each bin of the averaged
+SES divided by its local noise floor, ``R = P / floor``, follows ``chi2(dof) / dof``
+under noise, and is scored ``s = -ln P(chi2(dof) > dof R)``, which is ``Exp(1)`` under
+noise. A comb's statistic, the sum of its T terms' scores, then follows
+``Gamma(T, 1)``: that is where ``log10_p`` comes from, the search over slip positions,
+bands and families paid for by Bonferroni. Real spectra hold machine lines this law
+does not know, so ``robust_log10_p`` asks the same without the strongest line.
 
-``Sideband``
-    ``order`` m (signed int, -M..M, no 0), ``spacing_hz`` (f_r for inner, FTF
-    for ball), ``found_hz``, ``amplitude`` (power in the averaged SES,
-    (signal unit)^4, or dimensionless^2 when the record was whitened),
-    ``snr_db`` over the local noise floor.
-``HarmonicLine``
-    ``harmonic`` k (1..K), ``expected_hz`` = k * f_fault (kinematic, at the
-    refined speed), ``found_hz`` (nearest bin to k * f* of the fitted comb),
-    ``amplitude``, ``snr_db``, ``coincident`` (True when the line sits on a
-    shaft harmonic m * f_r and so was not counted), ``sidebands`` (tuple of
-    ``Sideband``, empty for the outer race).
-``FamilyEvidence``
-    ``family`` in {"outer", "inner", "ball"}, ``fault_hz`` (kinematic
-    fundamental: BPFO, BPFI or 2 x BSF), ``found_fault_hz`` (fitted f*, within
-    the slip tolerance), ``modulation_hz`` (0, f_r, FTF), ``band_hz`` (band of
-    the envelope), ``harmonics`` (tuple of ``HarmonicLine``), ``statistic``
-    (sum of the normalised powers R of the comb's terms), ``n_hits`` (terms
-    above the detection threshold), ``n_terms``, ``dof``,
-    ``log10_p`` (log10 of the false-alarm probability, corrected for the search
-    over slip, bands and families; 0 = no evidence, -10 = very strong),
-    ``significant`` (``log10_p <= log10 FALSE_ALARM_PROBABILITY`` and, without
-    its strongest line, ``<= log10 ROBUST_P``), ``strongest_term`` (the largest
-    R among the comb's counted terms: the line the robustness check removes),
-    ``term_hz`` and ``term_ratios`` (every term of the fitted comb, harmonic by
-    harmonic, carrier then sidebands, and its R; coincident terms at R = 1).
-    Helpers: ``amplitudes()`` shape (K,), ``snr_db()`` shape (K,),
-    ``sideband_amplitudes()`` shape (K, 2M).
-
-Under noise only, each normalised power ``R = P / floor`` of the averaged SES
-follows ``chi2(dof) / dof``; a sum of ``n`` of them follows
-``Gamma(n dof / 2, 2 / dof)``. That is where ``log10_p`` comes from; the
-search over slip positions and bands is paid for by Bonferroni. Because real
-spectra hold machine lines this law does not know, ``robust_log10_p`` gives
-the same probability with the strongest line removed: evidence must rest on
-more than one line. ``n_hits`` counts the lines above ``DETECTION_QUANTILE``.
+References
+----------
+Randall R.B., Antoni J., "Rolling element bearing diagnostics - A tutorial", MSSP 25
+(2011) 485-520.
 """
 
 from __future__ import annotations
@@ -84,7 +59,12 @@ _MAX_SCORE = 700.0
 
 @dataclass(frozen=True)
 class Sideband:
-    """A modulation sideband at ``k f* + order * spacing_hz``."""
+    """A modulation sideband at ``k f* + order * spacing_hz``.
+
+    ``order`` m is a signed int (-M..M, not 0); ``spacing_hz`` is f_r (inner) or FTF
+    (ball); ``amplitude`` the power in the averaged SES ((signal unit)^4, or
+    dimensionless^2 for a whitened record); ``snr_db`` over the local noise floor.
+    """
 
     order: int
     spacing_hz: float
@@ -95,7 +75,13 @@ class Sideband:
 
 @dataclass(frozen=True)
 class HarmonicLine:
-    """The k-th harmonic of a fault family as found in the averaged SES."""
+    """The k-th harmonic of a fault family as found in the averaged SES.
+
+    ``expected_hz`` is ``k f_fault`` at the refined speed, ``found_hz`` the strongest
+    bin within one bin of ``k f*`` of the fitted comb; ``coincident`` is True when the
+    line sits on a shaft harmonic and so was not counted; ``sidebands`` is empty for
+    the outer race.
+    """
 
     harmonic: int
     expected_hz: float
@@ -108,7 +94,17 @@ class HarmonicLine:
 
 @dataclass(frozen=True)
 class FamilyEvidence:
-    """Everything measured about one fault family (see the module docstring)."""
+    """Everything measured about one fault family.
+
+    ``fault_hz`` is the kinematic fundamental (BPFO, BPFI or 2 x BSF), ``found_fault_hz``
+    the fitted f* within the slip tolerance, ``modulation_hz`` 0, f_r or FTF;
+    ``statistic`` the sum of the comb's term scores, ``n_hits`` its terms above the
+    detection threshold; ``log10_p`` the log10 false-alarm probability after the search
+    correction (0: no evidence); ``significant`` whether it is below
+    ``FALSE_ALARM_PROBABILITY``, and below ``ROBUST_P`` without its strongest term;
+    ``term_hz`` and ``term_scores`` every term of the fitted comb, harmonic by harmonic,
+    carrier then sidebands, coincident ones scored at their noise mean 1.
+    """
 
     family: str
     fault_hz: float
@@ -325,11 +321,10 @@ def search_family(
 
     Notes
     -----
-    ``S(f*) = sum_k [R(k f*) + sum_{0<|m|<=M} R(k f* + m f_m)]``; terms within
-    one bin of a shaft harmonic count as their noise mean, 1. Under noise
-    ``S ~ Gamma(T dof/2, 2/dof)`` (T terms) and
-    ``p = n_grid * n_searches * P(S > s)`` with ``n_grid`` the number of
-    distinct comb positions (Bonferroni).
+    ``S(f*) = sum_k [s(k f*) + sum_{0<|m|<=M} s(k f* + m f_m)]`` with ``s`` the bin
+    scores; terms within one bin of a shaft harmonic count as their noise mean, 1.
+    Under noise ``S ~ Gamma(T, 1)`` (T terms) and ``p = n_grid * n_searches * P(S > S(f*))``
+    with ``n_grid`` the number of distinct comb positions (Bonferroni).
     """
     if family not in FAMILIES:
         raise ParameterError(f"family must be one of {FAMILIES}, got {family!r}")
@@ -644,11 +639,9 @@ def robust_log10_p(ev: FamilyEvidence) -> float:
     Evidence that vanishes when one line is removed rests on that line alone
     (a machine line that happens to sit in the search window), so the
     diagnosis ranks families by this value. The line removed is the comb's own
-    strongest term (``strongest_term``), replaced by its noise mean. The
-    reported peaks are searched +/- 1 bin around the terms and can be far
-    stronger than any term (a line one bin beside a term, a shaft harmonic's
-    flank): removing one of them instead took away the whole statistic of a
-    comb whose other lines stood 15-20 dB out.
+    strongest term (``strongest_term``), replaced by its noise mean, not the
+    strongest reported peak: those are searched +/- 1 bin around the terms and
+    can be far stronger than any term (a shaft harmonic's flank).
     """
     if ev.n_terms < 2 or ev.log10_p >= 0.0:
         return 0.0
@@ -678,7 +671,7 @@ def carrier_log10_p(ev: FamilyEvidence) -> float:
 def log10_p_at(ev: FamilyEvidence, statistic: float) -> float:
     """``log10_p`` that ``ev`` would have with comb statistic ``statistic``.
 
-    The same noise law (``Gamma(n_terms dof / 2, 2 / dof)``) and the same search
+    The same noise law (``Gamma(n_terms, 1)``) and the same search
     correction as ``ev.log10_p``: for the statistic with some terms counted at
     their noise mean instead (robustness, lines another comb explains).
     """

@@ -66,7 +66,7 @@ def test_race_accuracy_beats_the_fixed_band_reference(outcomes) -> None:
     assert accuracy > REFERENCE_ACCURACY
 
 
-@pytest.mark.xfail(strict=True, reason="target 0.95 not reached (0.84 at bcm-diag-1.6.0)")
+@pytest.mark.xfail(strict=True, reason="target 0.95 not reached (README: What to expect)")
 def test_race_accuracy_target(outcomes) -> None:
     race = [(label, v) for _, label, v in outcomes if label in ("healthy", "outer", "inner")]
     assert np.mean([label == v for label, v in race]) >= 0.95
@@ -75,7 +75,7 @@ def test_race_accuracy_target(outcomes) -> None:
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "305 (fan-end OR007 @12, 1 hp) is called inner at bcm-diag-1.6.0: with its knock "
+        "305 (fan-end OR007 @12, 1 hp) is called inner: with its knock "
         "left out of the SES average its envelope holds a BPFI comb with sidebands (the "
         "manifest's own check finds BPFI the strongest family too)"
     ),
