@@ -422,8 +422,7 @@ def integrate_batch(
         raise ParameterError(
             f"steps_per_sample >= 1 and skip_steps >= 0, got {n_sub!r}, {n_skip!r}"
         )
-    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < 1:
-        raise ParameterError(f"n_samples must be an integer >= 1, got {n_samples!r}")
+    check.integer("n_samples", n_samples, minimum=1)
     if n_threads is not None:
         check.integer("n_threads", n_threads, minimum=1)
     rows = np.ascontiguousarray(np.stack([p.as_row() for p in params]))
