@@ -118,7 +118,13 @@ def _warm(records: list) -> list[tuple[float, float, float]]:
         )
 
         def ours(spec=spec, x=x, fs_hz=fs_hz, rpm=rpm) -> object:
-            return diagnose(x, fs_hz=fs_hz, geometry=spec.geometry, rpm=rpm, load_n=spec.load_n)
+            return diagnose(
+                x,
+                fs_hz=fs_hz,
+                geometry=spec.geometry,
+                shaft_speed_hz=rpm / 60.0,
+                load_n=spec.load_n,
+            )
 
         ours()  # the library, once
         t_ours = _median_s(ours, N_WARM)

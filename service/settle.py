@@ -100,7 +100,7 @@ def diagnose_settled(
         samples,
         fs_hz=settled.fs_hz,
         geometry=settled.geometry,
-        rpm=settled.rpm,
+        shaft_speed_hz=settled.rpm / 60.0,
         load_n=settled.load_n,
         model_matching=model_matching,
         signature_store=signature_store,

@@ -106,9 +106,7 @@ def calibrated_confidence(
     return float(1.0 / (1.0 + math.exp(-float(np.clip(z @ w, -50, 50)))))
 
 
-def fit_calibration(
-    x: np.ndarray, right: np.ndarray, *, ridge: float = PRIOR_RIDGE
-) -> np.ndarray:
+def fit_calibration(x: np.ndarray, right: np.ndarray, *, ridge: float = PRIOR_RIDGE) -> np.ndarray:
     """Logistic-regression coefficients for P(right | x), by penalised maximum likelihood.
 
     Parameters

@@ -1,55 +1,46 @@
 """``diagnose``: one record in, one ``Diagnosis`` out.
 
-Pipeline
---------
-1. Speed: ``refine_speed`` on the raw record's FFT (nominal flagged as
-   fallback); the slip search range is 2 % plus twice the relative speed
-   uncertainty, at most 5 %.
-2. Kinematics: FTF, BPFO, BPFI, BSF at the refined speed (``model.bearing``).
-3. Cepstral pre-whitening (the raw record was tried as a second view and
-   dropped: beats between its discrete lines look like envelope lines), then
-   every band of the 1/3-binary tree is searched
-   for three combs (``select_bands``): outer = BPFO harmonics; inner = BPFI
-   harmonics with +/- f_r sidebands; ball = 2 x BSF harmonics with +/- FTF
-   sidebands. Each family keeps its most significant band.
-4. Record quality (``model.signal.quality``): a failing flag -> ``no_call``.
-5. A family counts when it is significant (``FALSE_ALARM_PROBABILITY`` after
-   the search over slip, bands and families; shaft lines and their flanks score
-   as noise) and is not weak: it survives losing its strongest line and keeps
-   its carriers (``ROBUST_P``), beats its decoy combs (``DECOY_P``), rests on
-   lines of its own (ball, ``_race_comb_explaining_ball``) and can be told
-   from a shaft harmonic (``_indistinguishable``). None counts -> ``healthy``
-   (``no_call`` when a weak one was there, or fewer than
-   ``MIN_REVOLUTIONS_HEALTHY`` revolutions); one, or one ahead by
-   ``MARGIN_DECADES`` -> that family; else model matching decides (score
-   ratio >= ``MATCH_RATIO``) or ``no_call`` (contradictory).
-6. Model matching (``model_matching=True``): match scores per hypothesis from
-   the simulated signature library (``match.score_signatures``), reported as
-   shares that sum to 1.
-7. Size (outer, inner, ball verdicts): the entry-to-exit delay on the
-   verdict's band (``sizing.estimate_size``), or "smaller than X".
+1. Speed: refined from shaft-rate lines of the raw record (``refine_from_spectrum``);
+   the slip search range widens with its uncertainty (at most ``MAX_TOLERANCE``).
+2. Kinematics at that speed, then the cepstrally whitened record's 1/3-binary tree of
+   bands is searched for three combs (``scan_spectrum``): BPFO harmonics; BPFI
+   harmonics with +/- f_r sidebands; 2 x BSF harmonics with +/- FTF sidebands.
+3. Record quality (``model.signal.quality``): a failing flag makes a ``no_call``.
+4. Each family gets a ``Strength``: it counts when it is significant after the search
+   correction and survives losing its strongest line, keeps its carriers, beats its
+   decoy combs, rests on lines of its own (ball) and can be told from a shaft
+   harmonic. None counts: ``healthy`` (``no_call`` when one was weak or could not be
+   seen, or the record is too short); one, or one ahead by ``MARGIN_DECADES``: that
+   family; else the simulated signatures decide (``MATCH_RATIO``) or ``no_call``.
+5. Size of a fault from the entry-to-exit delay on its band (``sizing``).
 
-Confidence
+The confidence is the probability that the verdict is right, from a logistic model
+fitted on a simulated bank (``model.diagnosis.calibration``); 0 for ``no_call``.
+
+References
 ----------
-The probability that the verdict is right, from a logistic model fitted on a
-simulated bank (``model.diagnosis.calibration``); 0 for ``no_call``.
+Randall R.B., Antoni J., "Rolling element bearing diagnostics - A tutorial", MSSP 25
+(2011) 485-520.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from enum import Enum
 
 import numpy as np
 
-from model.bearing import fault_frequencies
+from model._validate import instance, positive
+from model.bearing import BearingGeometry, FaultFrequencies, fault_frequencies
 from model.diagnosis.calibration import calibrated_confidence
 from model.diagnosis.entry_exit import sizing_span_s
+from model.diagnosis.match import MatchResult, score_signatures
 from model.diagnosis.result import ALGORITHM_VERSION, Diagnosis, EvidenceLine
+from model.diagnosis.signatures import SignatureStore, build_signature_library
+from model.diagnosis.sizing import SizeEstimate, estimate_size
 from model.errors import ParameterError
-from model.signal._filterbank import whitened_spectrum
-from model.signal._validate import positive
+from model.signal._filterbank import record_spectrum, whitened_spectrum
 from model.signal.bandselect import (
     BandScan,
     FamilySpec,
@@ -90,14 +81,11 @@ MATCH_RATIO = 2.0
 # Harmonics per comb. The unmodulated outer-race comb takes up to 6 (the
 # harmonics the signature library predicts, ``signatures.N_HARMONICS``) where
 # the band reaches them: its impacts are nearly periodic, so its energy spreads
-# over many harmonics, and on simulated impulse trains 15-19 dB below the noise
-# 6 harmonics detect several times more records than 3 with no false alarm on
-# noise with shaft and carrier lines. The inner and ball combs keep the first
-# three (Randall & Antoni 2011) with +/- 1 sideband each: beyond the third
-# harmonic their terms cover the spectrum at f_r or FTF spacing, and a comb
-# that dense matches any line pattern. Every band holds the first three
-# harmonics of each comb (``bandselect.BAND_HARMONICS``): about 17 f_r, within
-# a 750 Hz band of a 12 kHz record at 1800 rpm.
+# over many harmonics. The inner and ball combs keep the first three (Randall &
+# Antoni 2011) with +/- 1 sideband each: beyond the third harmonic their terms
+# cover the spectrum at f_r or FTF spacing, and a comb that dense matches any
+# line pattern. Every band holds the first three harmonics of each comb
+# (``bandselect.BAND_HARMONICS``).
 N_HARMONICS_OUTER = 6
 N_HARMONICS_MODULATED = 3
 # Relative slip search range widens by the speed uncertainty, up to the top of
@@ -112,9 +100,9 @@ MIN_REVOLUTIONS_HEALTHY = 20.0
 # search spans +/- 12 % so that a line at the edge still has its neighbourhood.
 SPEED_SEARCH_FRACTION = 0.12
 # Longer records are analysed in equal blocks of at most this many samples
-# (10.9 s at 48 kHz, 43.7 s at 12 kHz), the envelope spectra of the blocks
-# averaged: the memory a diagnosis holds stays that of one block (~35 MiB),
-# whatever the record's length, and nothing of the record is left out.
+# (10.9 s at 48 kHz), the envelope spectra of the blocks averaged: the memory a
+# diagnosis holds stays that of one block whatever the record's length, and
+# nothing of the record is left out.
 MAX_BLOCK_SAMPLES = 2**19
 
 
@@ -122,11 +110,11 @@ def diagnose(
     samples: np.ndarray | BlockSource,
     *,
     fs_hz: float,
-    geometry: Any,
-    rpm: float,
+    geometry: BearingGeometry,
+    shaft_speed_hz: float,
     load_n: float | None = None,
     model_matching: bool = True,
-    signature_store: Any = None,
+    signature_store: SignatureStore | None = None,
 ) -> Diagnosis:
     """Diagnose one accelerometer record of a rolling-element bearing.
 
@@ -141,8 +129,8 @@ def diagnose(
         Sampling rate, Hz, > 0.
     geometry : BearingGeometry
         The bearing (``model.bearing``).
-    rpm : float
-        Nominal shaft speed, rev/min, > 0 (refined from the signal, +/- 10 %).
+    shaft_speed_hz : float
+        Nominal shaft speed, Hz, > 0 (refined from the signal, +/- 10 %).
     load_n : float, optional
         Radial load, N, > 0; unknown when None (signatures marginalise over it).
     model_matching : bool
@@ -157,12 +145,10 @@ def diagnose(
     """
     fs = positive("fs_hz", fs_hz)
     x = RecordSource("samples", samples, min_length=256)
-    nominal_hz = positive("rpm", rpm) / 60.0
+    nominal_hz = positive("shaft_speed_hz", shaft_speed_hz)
     if load_n is not None:
         positive("load_n", load_n)
-    for attr in ("n_balls", "ball_diameter_m", "pitch_diameter_m"):
-        if not hasattr(geometry, attr):
-            raise ParameterError(f"geometry must be a BearingGeometry, got {geometry!r}")
+    instance("geometry", geometry, BearingGeometry)
     if not isinstance(model_matching, bool):
         raise ParameterError(f"model_matching must be a bool, got {model_matching!r}")
 
@@ -213,9 +199,8 @@ def diagnose(
     )
 
     # Only the whitened record: the raw one's discrete machine lines beat with each
-    # other into envelope lines (searched as a second view when the whitened one
-    # showed nothing that counts, it turned outer-race records into confident inner
-    # calls), so strictly periodic impacts, discrete lines too, are a known limit.
+    # other into envelope lines. Strictly periodic impacts, discrete lines too, are
+    # flattened with them: a known limit (README).
     whitened = map(whitened_spectrum, prepended(raw, raws))
     del raw  # freed once the scan has moved past the first block
     scan = scan_spectrum(
@@ -240,8 +225,9 @@ def diagnose(
     for family, why in blind.items():
         weak.setdefault(family, why)
     notes.extend(f"{family}: {why}" for family, why in weak.items())
+    strength = _strengths(sig, weak)
     matches = _match(evidence, geometry, fr, load_n, signature_store) if model_matching else None
-    verdict = _decide(sig, weak, matches, notes)
+    verdict = _decide(sig, strength, matches, notes)
     n_revs = x.n_samples / fs * fr
     if verdict == "healthy" and n_revs < MIN_REVOLUTIONS_HEALTHY:
         # Absence of evidence in a few revolutions is no evidence of health.
@@ -252,7 +238,7 @@ def diagnose(
         verdict = "no_call"
     conf = calibrated_confidence(
         verdict,
-        {f: v for f, v in sig.items() if f not in weak},
+        {f: v for f, v in sig.items() if strength[f].at_face_value},
         speed_refined=speed.refined,
         n_revolutions=n_revs,
         decoy_p=decoy_p.get(verdict, 1.0),
@@ -266,6 +252,7 @@ def diagnose(
         scan,
         evidence,
         sig,
+        strength,
         weak,
         decoy_p,
         matches,
@@ -281,16 +268,13 @@ def _size(
     fs: float,
     verdict: str,
     found: dict[str, FamilyEvidence],
-    geometry: Any,
+    geometry: BearingGeometry,
     speed: SpeedEstimate,
-) -> Any:
+) -> SizeEstimate | None:
     """Entry/exit size of the verdict's defect on its band (``sizing.estimate_size``),
     from the first ``sizing_span_s`` of the record (enough passes, a short FFT)."""
     if verdict not in ("outer", "inner", "ball") or verdict not in found:
         return None
-    from model.diagnosis.sizing import estimate_size
-    from model.signal._filterbank import record_spectrum
-
     ev = found[verdict]
     n = min(x.n_samples, math.ceil(sizing_span_s(ev.found_fault_hz) * fs))
     return estimate_size(
@@ -330,13 +314,13 @@ def _nominal(nominal_hz: float, search_fraction: float) -> SpeedEstimate:
     )
 
 
-def _frequencies_hz(ff: Any) -> dict[str, float]:
+def _frequencies_hz(ff: FaultFrequencies) -> dict[str, float]:
     """The ``fault_frequencies_hz`` field of a result."""
     return {"ftf_hz": ff.ftf_hz, "bpfo_hz": ff.bpfo_hz, "bpfi_hz": ff.bpfi_hz, "bsf_hz": ff.bsf_hz}
 
 
 def _unscanned(
-    quality: RecordQuality, speed: SpeedEstimate, ff: Any, notes: list[str]
+    quality: RecordQuality, speed: SpeedEstimate, ff: FaultFrequencies, notes: list[str]
 ) -> Diagnosis:
     """The ``no_call`` of a record that could not be scanned at all."""
     notes.append(quality.message)
@@ -365,10 +349,30 @@ class _View:
     weak: dict[str, str]
     decoy_p: dict[str, float]
 
+
+class Strength(Enum):
+    """Where a family's evidence stands in the decision."""
+
+    COUNTS = "counts"  # significant, and no reason not to count: it may make the call
+    WEAK = "weak"  # significant by its lines, but it does not count (why: in ``weak``)
+    SILENT = "silent"  # not significant, but this record could not have shown it
+    ABSENT = "absent"  # not significant
+
     @property
-    def counted(self) -> list[str]:
-        """Families significant by their lines (weak ones included)."""
-        return [f for f, v in self.sig.items() if v >= _THRESHOLD]
+    def at_face_value(self) -> bool:
+        """Whether the family's significance enters the confidence as measured."""
+        return self in (Strength.COUNTS, Strength.ABSENT)
+
+
+def _strengths(sig: dict[str, float], weak: dict[str, str]) -> dict[str, Strength]:
+    """Each family's ``Strength`` from its significance and the reasons it is ``weak``."""
+    out = {}
+    for family in {**sig, **weak}:
+        if sig.get(family, 0.0) >= _THRESHOLD:
+            out[family] = Strength.WEAK if family in weak else Strength.COUNTS
+        else:
+            out[family] = Strength.SILENT if family in weak else Strength.ABSENT
+    return out
 
 
 def _weigh(scan: BandScan, specs: tuple[FamilySpec, ...], fr: float, tol: float) -> _View:
@@ -489,22 +493,29 @@ def _race_comb_explaining_ball(
     return max(by, key=lambda k: by[k])
 
 
-def _decide(sig: dict[str, float], weak: dict[str, str], matches: Any, notes: list[str]) -> str:
-    """The verdict from the families that count (significant and not ``weak``).
+def _decide(
+    sig: dict[str, float],
+    strength: dict[str, Strength],
+    matches: MatchResult | None,
+    notes: list[str],
+) -> str:
+    """The verdict from the families that count (``Strength.COUNTS``).
 
-    None counts -> ``healthy``, or ``no_call`` when a significant family was left
-    out as weak (something is there that cannot be called). One counts, or one
+    None counts -> ``healthy``, or ``no_call`` when a family is ``WEAK`` (something
+    is there that cannot be called) or ``SILENT`` (the record could not have shown
+    it). One counts, or one
     leads the next by ``MARGIN_DECADES`` -> that family. Otherwise the simulated
     signatures decide when one hypothesis matches ``MATCH_RATIO`` times better,
     else ``no_call`` (contradictory).
     """
     strong = sorted(
-        ((f, v) for f, v in sig.items() if v >= _THRESHOLD and f not in weak),
+        ((f, v) for f, v in sig.items() if strength[f] is Strength.COUNTS),
         key=lambda kv: kv[1],
         reverse=True,
     )
     if not strong:
-        return "no_call" if weak else "healthy"
+        unsure = any(st in (Strength.WEAK, Strength.SILENT) for st in strength.values())
+        return "no_call" if unsure else "healthy"
     best, s1 = strong[0]
     if len(strong) > 1 and s1 - strong[1][1] < MARGIN_DECADES:
         second = strong[1][0]
@@ -536,14 +547,11 @@ def _match_distribution(scores: dict[str, float]) -> dict[str, float]:
 
 def _match(
     evidence: dict[str, FamilyEvidence],
-    geometry: Any,
+    geometry: BearingGeometry,
     fr: float,
     load_n: float | None,
-    store: Any,
-) -> Any:
-    from model.diagnosis.match import score_signatures
-    from model.diagnosis.signatures import build_signature_library
-
+    store: SignatureStore | None,
+) -> MatchResult:
     library = build_signature_library(geometry, shaft_speed_hz=fr, load_n=load_n, store=store)
     return score_signatures(evidence, library)
 
@@ -552,23 +560,24 @@ def _assemble(
     verdict: str,
     conf: float,
     speed: SpeedEstimate,
-    ff: Any,
+    ff: FaultFrequencies,
     scan: BandScan,
     found: dict[str, FamilyEvidence],
     sig: dict[str, float],
+    strength: dict[str, Strength],
     weak: dict[str, str],
     decoy_p: dict[str, float],
-    matches: Any,
+    matches: MatchResult | None,
     model_matching: bool,
     notes: list[str],
     quality: RecordQuality,
-    size: Any = None,
+    size: SizeEstimate | None = None,
 ) -> Diagnosis:
     # the lines of the families that count: a called family's are always there
     evidence = tuple(
         EvidenceLine(ev.family, h.harmonic, h.expected_hz, h.found_hz, h.snr_db)
         for ev in found.values()
-        if sig[ev.family] >= _THRESHOLD and ev.family not in weak
+        if strength[ev.family] is Strength.COUNTS
         for h in ev.harmonics
         if not h.coincident
     )

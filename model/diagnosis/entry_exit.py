@@ -1,58 +1,36 @@
 """Entry-to-exit time of a rolling element over a localized defect.
 
-A ball that meets a defect changes its load twice: where it enters (the race
-falls away under it) and where it leaves (it is reloaded at the far edge). Each
-change rings the structure, so a ball pass holds two onsets of energy in the
-band, ``dt`` apart (Sawalhi & Randall 2011; the Hertzian simulator of
-``model.bearing`` shows the same pair, ``L / v`` apart, with the rotor bouncing
-in between).
-
-Measurement (:func:`measure_entry_exit`)
-----------------------------------------
-1. The complex envelope of the diagnosis band (``band_envelope``).
-2. Ball passes: peaks of the squared envelope at least 0.6 fault periods apart,
-   the stronger half kept (inner-race passes outside the load zone carry noise),
-   at most ``_MAX_PASSES``.
-3. Synchronous average: each pass' squared envelope (``+/- 1.25 dt_max``, scaled
-   by its peak) aligned on the running average by cross-correlation (two
-   rounds: a pass whose strongest event is the entry lines up with one whose is
-   the exit), then averaged; ``tau``, the ringing time, from its decay.
-4. Onsets: rises of the envelope over one onset width ``1 / B``, tested over
-   passes (one-sided z, Bonferroni over the segment); the strongest, and the
-   farthest other within ``dt_max`` that is at least ``_MIN_RISE_SHARE`` of it.
-   ``dt`` is their separation; it counts only if at least ``dt_min`` and if each
-   half of the passes shows the same pair (within the timing width) on its own.
-5. Timing width: ``2 / B`` plus one envelope sample, each side.
-
-Resolution
-----------
-``dt_min = 4 / B``: two onset widths for each onset. The ringing time does not
-limit the onset timing (a later onset rises on the earlier one's tail), but is
-reported. ``dt_max = 0.4`` fault periods: longer delays reach the next pass.
-Both the constants and the method were set on simulated records (the simulator
-through a housing mode, and synthetic step + impulse pairs), never on measured ones.
+A ball that meets a defect changes its load twice, where it enters and where it is
+reloaded at the far edge; each change rings the structure, so a ball pass holds two
+onsets of energy in the band, ``dt`` apart (the Hertzian simulator of
+``model.bearing`` shows the same pair, ``L / v`` apart). ``measure_entry_exit``
+averages the strongest ball passes of the band's squared envelope, aligned on each
+other, and takes ``dt`` as the separation of two significant onsets that each half of
+the passes repeats. Separable delays lie between ``4 / B`` (two onset widths for each
+onset, B the band width) and 0.4 fault periods (the next pass). The constants were
+set on simulated records only.
 
 References
 ----------
-Sawalhi N., Randall R.B., "Vibration response of spalled rolling element
-bearings: observations, simulations and signal processing techniques to track
-the spall size", MSSP 25 (2011) 846-870.
+Sawalhi N., Randall R.B., "Vibration response of spalled rolling element bearings:
+observations, simulations and signal processing techniques to track the spall size",
+MSSP 25 (2011) 846-870.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import scipy.fft as sfft
 import scipy.signal as ssig
 import scipy.stats as sstats
 
+from model import _validate as check
+from model.bearing.geometry import BearingGeometry
 from model.errors import ParameterError
 from model.signal._filterbank import RecordSpectrum, band_envelope
-from model.signal._validate import positive as _positive
 
 __all__ = [
     "DETECTION_P",
@@ -123,7 +101,7 @@ class EventTiming:
     note: str
 
 
-def rolling_speed_m_s(geometry: Any, *, shaft_speed_hz: float) -> float:
+def rolling_speed_m_s(geometry: BearingGeometry, *, shaft_speed_hz: float) -> float:
     """Speed of the ball's contact trace along either raceway (pure rolling), m/s.
 
     Parameters
@@ -145,13 +123,13 @@ def rolling_speed_m_s(geometry: Any, *, shaft_speed_hz: float) -> float:
     ParameterError
         If ``geometry`` lacks the fields or ``shaft_speed_hz`` is not > 0.
     """
-    _check_geometry(geometry)
-    fr = _positive("shaft_speed_hz", shaft_speed_hz)
+    check.instance("geometry", geometry, BearingGeometry)
+    fr = check.positive("shaft_speed_hz", shaft_speed_hz)
     gamma = float(geometry.diameter_ratio)
     return math.tau * fr * float(geometry.pitch_diameter_m) * (1.0 - gamma**2) / 4.0
 
 
-def contact_speed_m_s(geometry: Any, *, family: str, fault_hz: float) -> float:
+def contact_speed_m_s(geometry: BearingGeometry, *, family: str, fault_hz: float) -> float:
     """Contact speed over the defect from the measured fault rate (slip included), m/s.
 
     Parameters
@@ -173,8 +151,8 @@ def contact_speed_m_s(geometry: Any, *, family: str, fault_hz: float) -> float:
     ParameterError
         For an unknown family, bad geometry or ``fault_hz`` not > 0.
     """
-    _check_geometry(geometry)
-    f = _positive("fault_hz", fault_hz)
+    check.instance("geometry", geometry, BearingGeometry)
+    f = check.positive("fault_hz", fault_hz)
     if family == "outer":
         return math.tau * f * float(geometry.outer_raceway_radius_m) / int(geometry.n_balls)
     if family == "inner":
@@ -186,7 +164,7 @@ def contact_speed_m_s(geometry: Any, *, family: str, fault_hz: float) -> float:
 
 def sizing_span_s(fault_hz: float) -> float:
     """Record length that holds the passes ``measure_entry_exit`` uses at most, s."""
-    return (_MAX_PASSES / _KEPT_SHARE + 2.0) / _positive("fault_hz", fault_hz)
+    return (_MAX_PASSES / _KEPT_SHARE + 2.0) / check.positive("fault_hz", fault_hz)
 
 
 def measure_entry_exit(
@@ -221,18 +199,24 @@ def measure_entry_exit(
 
     Notes
     -----
-    ``dt`` is the separation of two significant onsets of the averaged squared
-    envelope, ``4 / B <= dt <= dt_max`` (module docstring).
+    Ball passes are the squared envelope's peaks at least 0.6 fault periods apart, the
+    stronger half kept (at most ``_MAX_PASSES``); each is scaled by its peak, aligned
+    on the running average by cross-correlation (two rounds) and averaged. Onsets are
+    rises over one onset width ``1 / B``, tested over the passes (one-sided z,
+    Bonferroni over the segment): the strongest, and the farthest other within
+    ``dt_max`` of at least ``_MIN_RISE_SHARE`` of it. ``dt`` is their separation; it
+    counts when ``4 / B <= dt <= dt_max`` and each half of the passes shows the same
+    pair on its own. The interval is ``2 / B`` plus one envelope sample each side.
     """
     if not isinstance(spectrum, RecordSpectrum):
         raise ParameterError(f"spectrum must be a RecordSpectrum, got {type(spectrum).__name__}")
     fs = spectrum.fs_hz
-    lo, hi = _band(band_hz, fs)
-    f0 = _positive("fault_hz", fault_hz)
+    lo, hi = check.band("band_hz", band_hz, fs_hz=fs)
+    f0 = check.positive("fault_hz", fault_hz)
     period = 1.0 / f0
     dt_max = _MAX_PERIOD_SHARE * period
     if max_delay_s is not None:
-        dt_max = min(dt_max, _positive("max_delay_s", max_delay_s))
+        dt_max = min(dt_max, check.positive("max_delay_s", max_delay_s))
     env = band_envelope(spectrum, (lo, hi))
     fs_env = env.fs_hz
     bw = env.band_hz[1] - env.band_hz[0]
@@ -395,19 +379,3 @@ def _decay_s(mean_power: np.ndarray, centre: int, fs: float) -> float:
     below = np.flatnonzero(after - floor < top * math.exp(-2.0))
     n = int(below[0]) if below.size else after.size
     return n / fs
-
-
-def _band(value: Any, fs: float) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"band_hz must be a pair of numbers, got {value!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo < hi <= fs / 2.0):
-        raise ParameterError(f"band_hz must satisfy 0 <= lo < hi <= {fs / 2:g}, got {value!r}")
-    return lo, hi
-
-
-def _check_geometry(geometry: Any) -> None:
-    for attr in ("pitch_diameter_m", "diameter_ratio", "n_balls", "ball_radius_m"):
-        if not hasattr(geometry, attr):
-            raise ParameterError(f"geometry must be a BearingGeometry, got {geometry!r}")

@@ -1,29 +1,17 @@
 """Defect length from the entry-to-exit delay, or the bound the record sets on it.
 
-The Hertzian simulator is the forward model: a ball crossing a defect of length
-``L`` at the contact speed ``v`` unloads at the entry edge and is reloaded at the
-exit edge ``L / v`` later (``model.bearing.simulate``: the dip the ball follows
-spans the defect), so the predicted event sequence is a pair of responses
-``L / v`` apart, and the length whose prediction matches the measured delay
-(:func:`model.diagnosis.entry_exit.measure_entry_exit`) is ``L = v dt``. A ball
-over a defect deeper than it can drop pivots on the entry edge and strikes the
-exit edge when its centre is half-way (``dt = L / (2 v)``, Sawalhi & Randall
-2011), a geometry the half-sine dip leaves out; the record does not tell the
-depth, so the interval's upper end takes ``L = 2 v dt``.
+In the Hertzian simulator (``model.bearing.simulate``) a ball crossing a defect of
+length L at the contact speed v unloads at the entry edge and is reloaded at the exit
+edge L / v later, so the measured delay (``entry_exit.measure_entry_exit``) gives
+``L = v dt``, with v from the measured fault rate (slip included). A ball that pivots
+into a defect deeper than its drop strikes the exit edge half-way (Sawalhi & Randall
+2011); the record does not tell the depth, so the interval reaches ``2 v dt``. A
+delay the record cannot resolve, or no repeated pair of onsets, gives the bound
+"smaller than X" with ``X = 2 v dt_min``.
 
-``v`` comes from the measured fault rate (``contact_speed_m_s``: slip is in it);
-its uncertainty combines the shaft-speed uncertainty, the fault line's bin and a
-1 % pass-to-pass slip (Patil et al. 2010 report 1-2 %).
-
-Resolution
+References
 ----------
-A delay shorter than the record resolves (``EventTiming.resolution_s``, from the
-band and the ringing time) cannot be told from none: the size is then reported as
-a bound, ``size_mm`` None, ``interval_mm = (0, X)`` with ``X = 2 v dt_min`` (the
-longest defect whose delay would still be unresolved under either geometry),
-``below_resolution`` True and the basis saying why. The same holds when no echo
-is significant. Nothing caps the size from above but the ball spacing (the delay
-searched is at most 0.4 fault periods).
+Sawalhi N., Randall R.B., MSSP 25 (2011) 846-870 (see ``entry_exit``).
 """
 
 from __future__ import annotations
@@ -32,10 +20,11 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from model._validate import non_negative, positive
+from model.bearing.geometry import BearingGeometry
 from model.diagnosis.entry_exit import MIN_PASSES, contact_speed_m_s, measure_entry_exit
 from model.errors import ParameterError
 from model.signal._filterbank import RecordSpectrum
-from model.signal._validate import positive
 
 __all__ = ["INTERVAL_PROBABILITY", "SLIP_SPREAD", "SizeEstimate", "estimate_size"]
 
@@ -99,7 +88,7 @@ def estimate_size(
     hypothesis: str,
     band_hz: tuple[float, float],
     fault_hz: float,
-    geometry: Any,
+    geometry: BearingGeometry,
     shaft_speed_hz: float,
     speed_uncertainty_hz: float = 0.0,
 ) -> SizeEstimate:
@@ -138,13 +127,10 @@ def estimate_size(
     if hypothesis not in _HYPOTHESES:
         raise ParameterError(f"hypothesis must be one of {_HYPOTHESES}, got {hypothesis!r}")
     fr = positive("shaft_speed_hz", shaft_speed_hz)
-    if not (isinstance(speed_uncertainty_hz, int | float) and speed_uncertainty_hz >= 0):
-        raise ParameterError(f"speed_uncertainty_hz must be >= 0, got {speed_uncertainty_hz!r}")
+    u_speed = non_negative("speed_uncertainty_hz", speed_uncertainty_hz)
     v = contact_speed_m_s(geometry, family=hypothesis, fault_hz=fault_hz)
     timing = measure_entry_exit(spectrum, band_hz=band_hz, fault_hz=fault_hz)
-    u = math.hypot(
-        float(speed_uncertainty_hz) / fr, spectrum.resolution_hz / float(fault_hz), SLIP_SPREAD
-    )
+    u = math.hypot(u_speed / fr, spectrum.resolution_hz / float(fault_hz), SLIP_SPREAD)
     v_lo, v_hi = v * max(1.0 - _Z80 * u, 0.0), v * (1.0 + _Z80 * u)
     bound = _PIVOT_FACTOR * v_hi * timing.resolution_s * 1e3
     size = v * timing.dt_s * 1e3 if timing.detected else math.nan
