@@ -8,6 +8,7 @@ accelerometer can check whatever its transfer path.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -35,6 +36,13 @@ def highpass_hz(natural_hz: float, fs_hz: float, fault_hz: float) -> float:
     return float(min(max(cut, 20.0 * fault_hz), 0.25 * fs_hz))
 
 
+@functools.lru_cache(maxsize=64)
+def _highpass_sos(cut_hz: float, fs_hz: float) -> np.ndarray:
+    """The high-pass, designed once per cut-off: a library's cases share a few."""
+    # not made read-only: sosfilt's Cython kernel takes a writable buffer (it never writes)
+    return np.asarray(ssig.butter(HIGHPASS_ORDER, cut_hz, btype="highpass", fs=fs_hz, output="sos"))
+
+
 def pattern(
     excitation: np.ndarray,
     *,
@@ -50,8 +58,7 @@ def pattern(
     which is the squared envelope spectrum read exactly at the kinematic lines
     (the simulator does not slip).
     """
-    sos = ssig.butter(HIGHPASS_ORDER, highpass_hz, btype="highpass", fs=fs_hz, output="sos")
-    filtered = ssig.sosfiltfilt(sos, excitation)
+    filtered = ssig.sosfiltfilt(_highpass_sos(float(highpass_hz), float(fs_hz)), excitation)
     n_fast = sfft.next_fast_len(filtered.size)
     envelope = np.abs(ssig.hilbert(filtered, N=n_fast)[: filtered.size]) ** 2
     # The lines of interest lie below (N + 1) f_fault + f_mod: decimate (zero-phase
