@@ -250,15 +250,17 @@ def upload_record(
     bearing: str = BEARING,
     idempotency_key: str | None = None,
     timeout_s: float = 120.0,
+    body: Iterator[bytes] | None = None,
 ) -> httpx.Response:
-    """POST the samples as a raw little-endian float32 body."""
+    """POST the samples as a raw little-endian float32 body (``body``: those bytes in
+    pieces, sent as they come)."""
     headers = {"Authorization": f"Bearer {key}", "Content-Type": "application/octet-stream"}
     if idempotency_key is not None:
         headers["Idempotency-Key"] = idempotency_key
     return client.post(
         "/v1/records",
         params={"bearing": bearing, "fs_hz": fs_hz, "rpm": rpm},
-        content=np.ascontiguousarray(samples, dtype="<f4").tobytes(),
+        content=np.ascontiguousarray(samples, dtype="<f4").tobytes() if body is None else body,
         headers=headers,
         timeout=timeout_s,
     )

@@ -19,7 +19,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-from bcm_live import BEARING, LiveServer, has_route, running_server, sha256_hex, upload_record
+from bcm_live import LiveServer, has_route, running_server, sha256_hex, upload_record
 from sqlalchemy import create_engine, text
 from sqlalchemy.engine import make_url
 
@@ -67,16 +67,7 @@ def _stalled_upload(
 
     try:
         with httpx.Client(base_url=server.url) as client:
-            return client.post(
-                "/v1/records",
-                params={"bearing": BEARING, "fs_hz": 12_000.0, "rpm": 1797.0},
-                content=pieces(),
-                headers={
-                    "Authorization": f"Bearer {key}",
-                    "Content-Type": "application/octet-stream",
-                },
-                timeout=300.0,
-            )
+            return upload_record(client, key, samples, body=pieces(), timeout_s=300.0)
     except httpx.HTTPError as exc:
         return exc
 
