@@ -49,6 +49,28 @@ def _read_until_closed(sock: socket.socket, timeout_s: float) -> tuple[bytes, fl
     return reply, time.monotonic() - started
 
 
+def _read_one_response(sock: socket.socket, timeout_s: float) -> bytes:
+    """One whole HTTP response (head and Content-Length body), however it is segmented."""
+    sock.settimeout(timeout_s)
+    reply = b""
+    while b"\r\n\r\n" not in reply:
+        data = sock.recv(65536)
+        assert data, f"closed before the head ended: {reply[:200]!r}"
+        reply += data
+    head, _, body = reply.partition(b"\r\n\r\n")
+    length = 0
+    for line in head.split(b"\r\n")[1:]:
+        name, _, value = line.partition(b":")
+        if name.strip().lower() == b"content-length":
+            length = int(value)
+    while len(body) < length:
+        data = sock.recv(65536)
+        assert data, f"closed before the body ended: {reply[:200]!r}"
+        body += data
+    assert len(body) == length, f"more bytes than Content-Length: {body[:200]!r}"
+    return head + b"\r\n\r\n" + body
+
+
 def test_a_request_head_that_never_ends_is_cut_off(hostile: tuple[LiveServer, str]) -> None:
     server, _ = hostile
     with socket.create_connection(("127.0.0.1", server.port)) as sock:
@@ -118,8 +140,7 @@ def test_a_kept_alive_connection_outlives_a_client_idle_time(
     with socket.create_connection(("127.0.0.1", server.port)) as sock:
         for _ in range(2):
             sock.sendall(request)
-            sock.settimeout(30)
-            reply = sock.recv(65536)
+            reply = _read_one_response(sock, 30)
             assert reply.startswith(b"HTTP/1.1 200"), reply[:200]
             time.sleep(8)  # longer than uvicorn's default keep-alive of 5 s
 
