@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 import scipy.ndimage as ndi
@@ -510,42 +509,94 @@ def decoy_rank(
     )
     avoid = np.array([r * f for f in avoid_hz for r in (1 / 2, 1.0, 2.0, 3.0)])
 
-    def log_p_of(f0: float, layout_fn: Any) -> float | None:
-        """ln p of the best comb at fundamental ``f0`` over its own slip grid."""
-        ks, _orders, _grid, idx, coincident, n_grid = layout_fn(
-            df,
-            nses.ratio.size,
-            float(nses.frequency_hz[-1]),
-            f0,
-            shaft_speed_hz,
-            fit.modulation_hz,
-            int(fit.ks.size),
-            n_sb,
-            slip_tolerance,
-        )
-        if ks.size < min(fit.ks.size, 2):
-            return None  # the band does not reach this comb's harmonics
-        # judged as the family is: without its strongest term (one line is no comb)
-        terms = np.where(coincident, 1.0, nses.score[idx])
-        stat = float((terms.sum(axis=1) - terms.max(axis=1)).max()) + 1.0
-        return gamma_logsf(stat, float(idx.shape[1]), 1.0) + float(np.log(max(n_grid, 1)))
-
-    own = log_p_of(fit.fault_hz, _comb_layout)
-    if own is None:
-        return 1.0, 0
-    at_least = 0
-    n_decoys = 0
-    for c in factors:
-        f_d = fit.fault_hz * float(c)
-        width = slip_tolerance * f_d + 2.0 * df
-        if avoid.size and np.min(np.abs(avoid - f_d)) < width:
-            continue
-        decoy = log_p_of(f_d, _comb_layout.__wrapped__)
-        if decoy is None:
-            continue
-        n_decoys += 1
-        at_least += decoy <= own
+    ks, _orders, _grid, idx, coincident, n_grid = _comb_layout(
+        df,
+        nses.ratio.size,
+        float(nses.frequency_hz[-1]),
+        fit.fault_hz,
+        shaft_speed_hz,
+        fit.modulation_hz,
+        int(fit.ks.size),
+        n_sb,
+        slip_tolerance,
+    )
+    if ks.size < min(fit.ks.size, 2):
+        return 1.0, 0  # the band does not reach this comb's harmonics
+    # judged as the family is: without its strongest term (one line is no comb)
+    terms = np.where(coincident, 1.0, nses.score[idx])
+    stat = float((terms.sum(axis=1) - terms.max(axis=1)).max()) + 1.0
+    own = gamma_logsf(stat, float(idx.shape[1]), 1.0) + float(np.log(max(n_grid, 1)))
+    f_d = fit.fault_hz * factors
+    if avoid.size:
+        near = np.min(np.abs(avoid[:, None] - f_d[None, :]), axis=0)
+        f_d = f_d[near >= slip_tolerance * f_d + 2.0 * df]
+    decoys = _decoy_log_p(
+        nses,
+        f_d.tolist(),
+        shaft_speed_hz=shaft_speed_hz,
+        modulation_hz=fit.modulation_hz,
+        n_harmonics=int(fit.ks.size),
+        n_sidebands=n_sb,
+        slip_tolerance=slip_tolerance,
+    )
+    n_decoys = len(decoys)
+    at_least = sum(decoy <= own for decoy in decoys)
     return (1.0 + at_least) / (1.0 + n_decoys), n_decoys
+
+
+def _decoy_log_p(
+    nses: NormalisedSES,
+    f_decoys: list[float],
+    *,
+    shaft_speed_hz: float,
+    modulation_hz: float,
+    n_harmonics: int,
+    n_sidebands: int,
+    slip_tolerance: float,
+) -> list[float]:
+    """ln p of the best comb at each decoy fundamental, as ``decoy_rank``'s own comb.
+
+    The same layout as ``_comb_layout`` (term by term, the same arithmetic), but the
+    slip grids of all decoys with the same number of harmonics are stacked into one
+    array, so a few array operations score them all. Decoys whose band holds fewer
+    than ``min(n_harmonics, 2)`` harmonics are left out.
+    """
+    df = nses.resolution_hz
+    n_bins = nses.ratio.size
+    f_top = float(nses.frequency_hz[-1]) - (_FLOOR_BINS // 2) * df
+    m_sb = n_sidebands if modulation_hz > 0 else 0
+    orders = np.array([0] + [m for m in range(-m_sb, m_sb + 1) if m != 0])
+    groups: dict[int, list[tuple[int, float]]] = {}
+    for j, f0 in enumerate(f_decoys):
+        k_max = int(
+            min(
+                n_harmonics,
+                np.floor((f_top - m_sb * modulation_hz) / (f0 * (1 + slip_tolerance))),
+            )
+        )
+        if k_max >= max(min(n_harmonics, 2), 1):
+            groups.setdefault(k_max, []).append((j, f0))
+    out: dict[int, float] = {}
+    for k_max, members in groups.items():
+        ks = np.arange(1, k_max + 1)
+        step = df / (2.0 * k_max)
+        grids = [
+            np.arange(f0 * (1 - slip_tolerance), f0 * (1 + slip_tolerance) + step, step)
+            for _, f0 in members
+        ]
+        freqs = _term_hz(np.concatenate(grids)[:, None], ks, orders, modulation_hz)
+        idx = np.clip(np.rint(freqs / df).astype(int), 0, n_bins - 1)
+        shaft_dist = np.abs(freqs - np.rint(freqs / shaft_speed_hz) * shaft_speed_hz)
+        terms = np.where(shaft_dist <= _COINCIDENCE_BINS * df, 1.0, nses.score[idx])
+        row_stat = terms.sum(axis=1) - terms.max(axis=1)
+        starts = np.cumsum([0] + [g.size for g in grids[:-1]])
+        best = np.maximum.reduceat(row_stat, starts)
+        for (j, f0), stat in zip(members, best, strict=True):
+            n_grid = max(round(2 * slip_tolerance * f0 * k_max / df), 1)
+            out[j] = gamma_logsf(float(stat) + 1.0, float(idx.shape[1]), 1.0) + float(
+                np.log(max(n_grid, 1))
+            )
+    return [out[j] for j in sorted(out)]
 
 
 def line_on_shaft_harmonic(
