@@ -29,6 +29,7 @@ elements", MSSP 52-53 (2015) 309-326.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -315,6 +316,31 @@ def dynamics_parameters(
     )
 
 
+@functools.lru_cache(maxsize=256)
+def _equilibrium_m(
+    geometry: BearingGeometry,
+    load_n: float,
+    cage_angle_rad: float,
+    load_deflection_factor_n_m15: float,
+    clearance_m: float,
+    gap_m: tuple[float, ...],
+) -> tuple[float, float]:
+    """Inner-race displacement ``(x, y)`` at static equilibrium, m (cached).
+
+    A signature library starts every case of one load from the same equilibrium
+    (its defects lie clear of the balls at t = 0), so one solve serves them all.
+    """
+    eq = static_load_distribution(
+        geometry,
+        load_n=load_n,
+        cage_angle_rad=cage_angle_rad,
+        load_deflection_factor_n_m15=load_deflection_factor_n_m15,
+        radial_clearance_m=clearance_m,
+        extra_gap_m=np.asarray(gap_m),
+    )
+    return eq.displacement_x_m, eq.displacement_y_m
+
+
 def _initial_state(
     geometry: BearingGeometry, params: DynamicsParameters, initial_state: Any
 ) -> FloatArray:
@@ -322,15 +348,16 @@ def _initial_state(
         check.choice("initial_state", initial_state, ("equilibrium", "paper"))
         if initial_state == "paper":
             return np.array([PATIL_INITIAL_DISPLACEMENT_M, 0.0, PATIL_INITIAL_DISPLACEMENT_M, 0.0])
-        eq = static_load_distribution(
+        gap = defect_gap(0.0, params)
+        x, y = _equilibrium_m(
             geometry,
-            load_n=params.load_n,
-            cage_angle_rad=params.cage_phase_rad,
-            load_deflection_factor_n_m15=params.load_deflection_factor_n_m15,
-            radial_clearance_m=params.clearance_m,
-            extra_gap_m=defect_gap(0.0, params),
+            params.load_n,
+            params.cage_phase_rad,
+            params.load_deflection_factor_n_m15,
+            params.clearance_m,
+            tuple(float(g) for g in gap),
         )
-        return np.array([eq.displacement_x_m, 0.0, eq.displacement_y_m, 0.0])
+        return np.array([x, 0.0, y, 0.0])
     state = np.asarray(initial_state, dtype=float)
     if state.shape != (4,) or not np.all(np.isfinite(state)):
         raise ParameterError(
