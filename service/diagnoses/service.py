@@ -148,7 +148,7 @@ def run_diagnosis(
     )
     row = _row(record, result, parameters)
     if hint is not None:
-        row.details = {**row.details, "notes": [*row.details["notes"], hint]}
+        row.result = {**row.result, "notes": [*row.result["notes"], hint]}
     for name in LEVEL_COLUMNS:
         setattr(row, name, getattr(levels, name))
     if point is not None:
@@ -227,8 +227,6 @@ def _load_of(record: Record, point: Point | None, load_n: float | None) -> _Load
 
 def _row(record: Record, result: ModelDiagnosis, parameters: DiagnosisParameters) -> Diagnosis:
     data = result.to_dict()
-    band = data["band_hz"]
-    interval = data["size_interval_mm"]
     return Diagnosis(
         record_id=record.id,
         organization_id=record.organization_id,
@@ -238,38 +236,19 @@ def _row(record: Record, result: ModelDiagnosis, parameters: DiagnosisParameters
         verdict=data["verdict"],
         confidence=data["confidence"] if data["confidence"] is not None else 0.0,
         size_mm=data["size_mm"],
-        size_interval_low_mm=interval[0] if interval else None,
-        size_interval_high_mm=interval[1] if interval else None,
-        shaft_speed_hz=data["shaft_speed_hz"],
-        band_low_hz=band[0],
-        band_high_hz=band[1],
-        fault_frequencies_hz=data["fault_frequencies_hz"],
-        evidence=data["evidence"],
-        signature_match=data["signature_match"],
-        details={
-            key: data[key]
-            for key in (
-                "shaft_speed_uncertainty_hz",
-                "speed_refined",
-                "significance",
-                "size_basis",
-                "notes",
-                "quality",
-                "weak",
-                "decoy_p",
-            )
-        }
-        | {key: data.get(key) for key in ("size_resolution_mm", "size_below_resolution")},
+        result=data,
         algorithm_version=data["algorithm_version"],
         parameters=parameters.model_dump(mode="json"),
     )
 
 
-def _pair(low: float | None, high: float | None) -> tuple[float, float] | None:
-    return (low, high) if low is not None and high is not None else None
+def _pair(value: list[float | None] | None) -> tuple[float, float] | None:
+    if value is None or None in value:  # an edge the engine could not tell (NaN)
+        return None
+    return (value[0], value[1])  # type: ignore[return-value]
 
 
-# The columns DiagnosisRead takes as stored; the rest of the engine's report is ``details``.
+# What DiagnosisRead takes from the columns: identity, and the copies SQL filters on.
 _READ_COLUMNS = (
     "id",
     "record_id",
@@ -280,10 +259,6 @@ _READ_COLUMNS = (
     "verdict",
     "confidence",
     "size_mm",
-    "shaft_speed_hz",
-    "fault_frequencies_hz",
-    "evidence",
-    "signature_match",
     "algorithm_version",
     "parameters",
 )
@@ -292,17 +267,17 @@ _READ_COLUMNS = (
 def read_diagnosis(row: Diagnosis) -> DiagnosisRead:
     """The API form of a stored diagnosis, the one every route returns.
 
-    Its columns, the pairs split into two columns, the levels, and the ``details`` the
-    engine reported beside them (a null there, or a key an older row lacks, is the
-    field's default).
+    The engine's ``result`` (a null there, or a key an older row lacks, is the field's
+    default), its pairs null when an edge is, then the columns and the levels.
     """
-    details = {key: value for key, value in (row.details or {}).items() if value is not None}
+    result = row.result
     return DiagnosisRead.model_validate(
         {
-            **details,
+            **{key: value for key, value in result.items() if value is not None},
+            "shaft_speed_hz": result.get("shaft_speed_hz"),
+            "size_interval_mm": _pair(result.get("size_interval_mm")),
+            "band_hz": _pair(result.get("band_hz")),
             **{name: getattr(row, name) for name in _READ_COLUMNS},
-            "size_interval_mm": _pair(row.size_interval_low_mm, row.size_interval_high_mm),
-            "band_hz": _pair(row.band_low_hz, row.band_high_hz),
             "indicators": _indicators(row),
         }
     )

@@ -17,8 +17,12 @@ class Diagnosis(Base):
     """One run of ``model.diagnosis.diagnose`` on a record; a record may have several
     (re-runs with another load, without model matching, after an algorithm update).
 
-    ``point_id``, ``asset_id`` and ``measured_at`` are copied from the record (which never
-    changes them) so that listings and trends filter and page on this table alone.
+    ``result`` is the engine's report whole, as ``Diagnosis.to_dict()`` gives it. The
+    columns beside it are what SQL filters, sorts or trends on: ``verdict``,
+    ``confidence`` and ``size_mm`` are copies of the result's (listings, the fleet's
+    order, the size-growth baseline), the levels are the record's. ``point_id``,
+    ``asset_id`` and ``measured_at`` are copied from the record (which never changes
+    them) so that listings and trends filter and page on this table alone.
     """
 
     __tablename__ = "diagnoses"
@@ -43,16 +47,8 @@ class Diagnosis(Base):
     verdict: Mapped[str] = mapped_column(String(16))
     confidence: Mapped[float] = mapped_column(Float)
     size_mm: Mapped[float | None] = mapped_column(Float)
-    size_interval_low_mm: Mapped[float | None] = mapped_column(Float)
-    size_interval_high_mm: Mapped[float | None] = mapped_column(Float)
-    shaft_speed_hz: Mapped[float | None] = mapped_column(Float)
-    band_low_hz: Mapped[float | None] = mapped_column(Float)
-    band_high_hz: Mapped[float | None] = mapped_column(Float)
-    fault_frequencies_hz: Mapped[dict[str, Any]] = mapped_column(JSON)
-    evidence: Mapped[list[dict[str, Any]]] = mapped_column(JSON)
-    signature_match: Mapped[dict[str, Any]] = mapped_column(JSON)
-    # the rest of what the engine reported: speed uncertainty, significance, notes, ...
-    details: Mapped[dict[str, Any]] = mapped_column(JSON)
+    # the engine's report: speed, band, fault frequencies, evidence, interval, notes, ...
+    result: Mapped[dict[str, Any]] = mapped_column(JSON)
     algorithm_version: Mapped[str] = mapped_column(String(64))
     # the inputs: load_n and where it came from, model_matching, bearing, rpm, fs_hz
     parameters: Mapped[dict[str, Any]] = mapped_column(JSON)

@@ -11,9 +11,9 @@ from model.bearing import fault_frequencies
 from service.bearings.service import geometry_for
 from service.config import Settings
 from service.diagnoses import repository as diagnoses_repository
-from service.diagnoses.service import read_samples
+from service.diagnoses.schemas import DiagnosisRead
+from service.diagnoses.service import read_diagnosis, read_samples
 from service.errors import Conflict, Unprocessable
-from service.orm.diagnoses import Diagnosis
 from service.orm.records import Record
 from service.records.service import get_record
 from service.spectra.compute import SpectrumView, envelope_view
@@ -26,7 +26,7 @@ class RecordSpectrum:
     """A record's spectrum and what it was computed from."""
 
     record: Record
-    diagnosis: Diagnosis | None
+    diagnosis: DiagnosisRead | None
     shaft_speed_hz: float | None
     whiten: bool
     view: SpectrumView
@@ -50,7 +50,8 @@ def record_spectrum(
     latest diagnosis's (at the refined speed), else the kinematic ones at the nominal rpm.
     """
     record = get_record(session, org_id, record_id)
-    diagnosis = diagnoses_repository.latest_for_record(session, org_id, record_id)
+    row = diagnoses_repository.latest_for_record(session, org_id, record_id)
+    diagnosis = read_diagnosis(row) if row is not None else None
     band = _band(diagnosis, band_low_hz, band_high_hz)
     faults, speed = fault_basis(session, org_id, record, diagnosis)
     view = envelope_view(
@@ -67,7 +68,7 @@ def record_spectrum(
 
 
 def fault_basis(
-    session: Session, org_id: uuid.UUID, record: Record, diagnosis: Diagnosis | None
+    session: Session, org_id: uuid.UUID, record: Record, diagnosis: DiagnosisRead | None
 ) -> tuple[dict[str, float | None], float | None]:
     """The fault frequencies to mark and the shaft speed they are at: the diagnosis's (at
     its refined speed), else the bearing's kinematic ones at the nominal rpm."""
@@ -88,7 +89,7 @@ def fault_basis(
 
 
 def _band(
-    diagnosis: Diagnosis | None, low_hz: float | None, high_hz: float | None
+    diagnosis: DiagnosisRead | None, low_hz: float | None, high_hz: float | None
 ) -> tuple[float, float]:
     if (low_hz is None) != (high_hz is None):
         raise Unprocessable("give both band_low_hz and band_high_hz, or neither")
@@ -96,11 +97,11 @@ def _band(
         if not low_hz < high_hz:
             raise Unprocessable(f"band_low_hz ({low_hz}) must be below band_high_hz ({high_hz})")
         return (low_hz, high_hz)
-    if diagnosis is None or diagnosis.band_low_hz is None or diagnosis.band_high_hz is None:
+    if diagnosis is None or diagnosis.band_hz is None:
         raise Conflict(
             "the record has no diagnosis to take the band from: give band_low_hz and band_high_hz"
         )
-    return (diagnosis.band_low_hz, diagnosis.band_high_hz)
+    return diagnosis.band_hz
 
 
 def spectrum_read(spectrum: RecordSpectrum) -> EnvelopeSpectrumRead:

@@ -156,9 +156,10 @@ def record_detail(session: Session, org_id: uuid.UUID, record_id: uuid.UUID) -> 
     """The record, its latest diagnosis, its point and the cursors to draw."""
     record = get_record(session, org_id, record_id)
     latest = diagnoses_repository.latest_diagnoses(session, org_id, [record.id]).get(record.id)
-    body = with_diagnosis(record, latest).model_dump(mode="json")
+    read = with_diagnosis(record, latest)
+    body = read.model_dump(mode="json")
     diagnosis = body["diagnosis"]
-    faults, speed = fault_basis(session, org_id, record, latest)
+    faults, speed = fault_basis(session, org_id, record, read.diagnosis)
     if speed is None:  # a diagnosis that could not estimate the speed
         speed = record.rpm / 60.0
     source = "refined" if diagnosis and diagnosis.get("speed_refined") else "nominal"
@@ -195,12 +196,9 @@ def record_traces(
     """The charts of a record, reduced to ``columns`` pixel columns: the whole record and
     the default frequency ranges, or ``[lo, hi]`` of one chart (a zoom)."""
     record = get_record(session, org_id, record_id)
-    latest = diagnoses_repository.latest_for_record(session, org_id, record.id)
-    band = (
-        (latest.band_low_hz, latest.band_high_hz)
-        if latest is not None and latest.band_low_hz is not None and latest.band_high_hz is not None
-        else None
-    )
+    row = diagnoses_repository.latest_for_record(session, org_id, record.id)
+    latest = read_diagnosis(row) if row is not None else None
+    band = latest.band_hz if latest is not None else None
     samples = plots.load_samples(BlobStore(settings.blob_dir).path(record.blob_key))
     out: dict[str, Any] = {"band_hz": list(band) if band else None}
     spectra = None

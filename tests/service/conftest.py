@@ -56,10 +56,7 @@ def add_diagnosis_row(app, record_id: str, verdict: str, created_at=None) -> Non
                 measured_at=record.measured_at,
                 verdict=verdict,
                 confidence=0.9,
-                fault_frequencies_hz={},
-                evidence=[],
-                signature_match={},
-                details={},
+                result={"fault_frequencies_hz": {}, "evidence": [], "signature_match": {}},
                 algorithm_version="test",
                 parameters={
                     "load_n": record.load_n,

@@ -89,3 +89,135 @@ def test_0004_queues_the_records_stored_before_it(database_url: str) -> None:
         with engine.begin() as connection:
             connection.execute(text("DELETE FROM organizations"))
         engine.dispose()
+
+
+# A diagnosis row as 0006 kept it: the engine's report spread over columns and details.
+_OLD_COLUMNS = {
+    "verdict": "outer",
+    "confidence": 0.875,
+    "size_mm": 0.42,
+    "size_interval_low_mm": 0.25,
+    "size_interval_high_mm": 0.61,
+    "shaft_speed_hz": 29.93,
+    "band_low_hz": 2100.0,
+    "band_high_hz": 4300.0,
+    "fault_frequencies_hz": {"ftf_hz": 11.9, "bpfo_hz": 107.3, "bpfi_hz": 162.1, "bsf_hz": None},
+    "evidence": [
+        {"family": "outer", "harmonic": 1, "expected_hz": 107.3, "found_hz": 107.5, "snr_db": 18.2}
+    ],
+    "signature_match": {"healthy": 0.05, "outer": 0.9, "inner": 0.05, "ball": None},
+    "details": {
+        "shaft_speed_uncertainty_hz": 0.02,
+        "speed_refined": True,
+        "significance": {"outer": 12.5, "inner": 0.3, "ball": None},
+        "size_basis": "entry and exit",
+        "notes": ["a note"],
+        "quality": {"ok": True, "flags": ["spikes"], "message": "m", "details": {"spikes": 3.0}},
+        "weak": {"inner": "one line"},
+        "decoy_p": {"outer": 0.01},
+        "size_resolution_mm": None,
+        "size_below_resolution": False,
+    },
+    "algorithm_version": "bcm-diag-2.0.0",
+    "parameters": {
+        "load_n": None,
+        "load_source": "unknown",
+        "model_matching": True,
+        "bearing": "6205-2RS JEM SKF",
+        "rpm": 1797.0,
+        "fs_hz": 12000.0,
+        "n_samples": 1,
+    },
+}
+
+
+def test_0007_moves_the_report_into_result_and_back(database_url: str) -> None:
+    from datetime import UTC, datetime
+
+    import sqlalchemy as sa
+
+    from service.db import session_scope
+    from service.diagnoses.service import read_diagnosis
+    from service.orm.diagnoses import Diagnosis
+
+    engine = make_engine(database_url)
+    now = datetime(2026, 3, 1, 12, tzinfo=UTC)
+    org, record, diagnosis = uuid.uuid4(), uuid.uuid4(), uuid.uuid4()
+    # the tables as 0006 left them, typed so that each dialect gets its own JSON and UUIDs
+    diagnoses = sa.table(
+        "diagnoses",
+        *(sa.column(n, sa.Uuid()) for n in ("id", "record_id", "organization_id")),
+        *(sa.column(n, sa.DateTime(timezone=True)) for n in ("measured_at", "created_at")),
+        *(
+            sa.column(n, sa.JSON() if isinstance(v, dict | list) else None)
+            for n, v in _OLD_COLUMNS.items()
+        ),
+    )
+    try:
+        downgrade(database_url, "0006_monitoring")
+        with engine.begin() as connection:
+            connection.execute(
+                sa.text("INSERT INTO organizations (id, name, created_at) VALUES (:id, 'm', :t)"),
+                {"id": org.hex if engine.dialect.name == "sqlite" else str(org), "t": now},
+            )
+            connection.execute(
+                sa.text(
+                    "INSERT INTO records (id, organization_id, bearing_name, fs_hz, rpm, "
+                    "units, n_samples, source_format, measured_at, created_at, blob_key, "
+                    "blob_sha256, blob_bytes) VALUES (:id, :org, 'b', 1, 1, 'g', 1, 'raw', "
+                    ":t, :t, 'k', 's', 1)"
+                ).bindparams(
+                    sa.bindparam("id", type_=sa.Uuid()), sa.bindparam("org", type_=sa.Uuid())
+                ),
+                {"id": record, "org": org, "t": now},
+            )
+            connection.execute(
+                diagnoses.insert().values(
+                    id=diagnosis,
+                    record_id=record,
+                    organization_id=org,
+                    measured_at=now,
+                    created_at=now,
+                    **_OLD_COLUMNS,
+                )
+            )
+        migrate(database_url)
+        columns = {c["name"] for c in inspect(engine).get_columns("diagnoses")}
+        assert "result" in columns and not columns & {"band_low_hz", "evidence", "details"}
+        with session_scope(engine) as session:
+            read = read_diagnosis(session.get(Diagnosis, diagnosis)).model_dump(mode="json")
+        details = _OLD_COLUMNS["details"]
+        assert read == {
+            **{k: v for k, v in details.items() if v is not None},
+            "id": str(diagnosis),
+            "record_id": str(record),
+            "point_id": None,
+            "asset_id": None,
+            "measured_at": "2026-03-01T12:00:00Z",
+            "created_at": "2026-03-01T12:00:00Z",
+            **{
+                k: _OLD_COLUMNS[k]
+                for k in ("verdict", "confidence", "size_mm", "shaft_speed_hz", "evidence")
+            },
+            **{k: _OLD_COLUMNS[k] for k in ("algorithm_version", "parameters")},
+            "fault_frequencies_hz": _OLD_COLUMNS["fault_frequencies_hz"],
+            "signature_match": _OLD_COLUMNS["signature_match"],
+            "size_interval_mm": [0.25, 0.61],
+            "band_hz": [2100.0, 4300.0],
+            "size_resolution_mm": None,
+            "indicators": None,
+        }
+
+        downgrade(database_url, "0006_monitoring")
+        with engine.connect() as connection:
+            restored = connection.execute(
+                sa.select(*(diagnoses.c[n] for n in _OLD_COLUMNS)).where(
+                    diagnoses.c.id == diagnosis
+                )
+            ).one()
+        assert restored._asdict() == _OLD_COLUMNS
+    finally:
+        migrate(database_url)
+        with engine.begin() as connection:
+            connection.execute(sa.text("DELETE FROM organizations"))
+        engine.dispose()
