@@ -6,7 +6,7 @@ import uuid
 from datetime import datetime
 from typing import Literal
 
-from pydantic import AliasChoices, BaseModel, ConfigDict, Field
+from pydantic import AliasChoices, BaseModel, ConfigDict, Field, field_validator
 
 from service.fields import FreeText, LoadN, Name
 
@@ -80,11 +80,18 @@ class PointList(BaseModel):
 class AssetRead(BaseModel):
     """An asset with its measurement points."""
 
+    model_config = ConfigDict(from_attributes=True)
+
     id: uuid.UUID = Field(description="Asset id.")
     name: str = Field(description="Name, unique in the organization.")
     description: str | None = Field(description="Free text.")
     created_at: datetime = Field(description="When the asset was created (UTC).")
     points: list[PointRead] = Field(description="Its measurement points, by name.")
+
+    @field_validator("points")
+    @classmethod
+    def _by_name(cls, points: list[PointRead]) -> list[PointRead]:
+        return sorted(points, key=lambda p: (p.name, p.id))
 
 
 class AssetList(BaseModel):

@@ -18,15 +18,8 @@ def point_read(point: Point) -> PointRead:
     return PointRead.model_validate(point)
 
 
-def asset_read(asset: Asset, points: list[Point] | None = None) -> AssetRead:
-    points = sorted(asset.points if points is None else points, key=lambda p: (p.name, p.id))
-    return AssetRead(
-        id=asset.id,
-        name=asset.name,
-        description=asset.description,
-        created_at=asset.created_at,
-        points=[point_read(p) for p in points],
-    )
+def asset_read(asset: Asset) -> AssetRead:
+    return AssetRead.model_validate(asset)
 
 
 def _flush_unique(session: Session, message: str) -> None:
@@ -43,10 +36,10 @@ def create_asset(session: Session, org_id: uuid.UUID, payload: AssetCreate) -> A
     message = f"your organization already has an asset named {name!r}"
     if repository.get_asset_by_name(session, org_id, name) is not None:
         raise Conflict(message)
-    asset = Asset(organization_id=org_id, name=name, description=payload.description)
+    asset = Asset(organization_id=org_id, name=name, description=payload.description, points=[])
     session.add(asset)
     _flush_unique(session, message)
-    return asset_read(asset, points=[])
+    return asset_read(asset)
 
 
 def list_assets(session: Session, org_id: uuid.UUID) -> list[AssetRead]:

@@ -4,19 +4,27 @@ from __future__ import annotations
 
 import uuid
 from datetime import datetime
+from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AliasChoices, BaseModel, ConfigDict, Field, field_validator
 
 from service.fields import FreeText, Name
+
+
+def _order(name: str, description: str) -> Any:
+    # read from model.bearing.fault_orders() too, whose fields end in _hz
+    return Field(validation_alias=AliasChoices(name, f"{name}_hz"), description=description)
 
 
 class FaultOrders(BaseModel):
     """Fault frequencies in shaft orders (multiples of the shaft rotation rate)."""
 
-    ftf: float = Field(description="Fundamental train (cage) frequency / shaft rate.")
-    bpfo: float = Field(description="Ball-pass frequency, outer race / shaft rate.")
-    bpfi: float = Field(description="Ball-pass frequency, inner race / shaft rate.")
-    bsf: float = Field(description="Ball-spin frequency / shaft rate.")
+    model_config = ConfigDict(from_attributes=True)
+
+    ftf: float = _order("ftf", "Fundamental train (cage) frequency / shaft rate.")
+    bpfo: float = _order("bpfo", "Ball-pass frequency, outer race / shaft rate.")
+    bpfi: float = _order("bpfi", "Ball-pass frequency, inner race / shaft rate.")
+    bsf: float = _order("bsf", "Ball-spin frequency / shaft rate.")
 
 
 class BearingCreate(BaseModel):
@@ -37,6 +45,8 @@ class BearingCreate(BaseModel):
 class BearingRead(BaseModel):
     """A bearing: built-in (``id`` null) or the organization's own."""
 
+    model_config = ConfigDict(from_attributes=True)
+
     id: uuid.UUID | None = Field(description="Id of an organization bearing; null if built-in.")
     name: str = Field(description="Name (the catalogue key for built-in bearings).")
     builtin: bool = Field(description="True for the read-only built-in catalogue.")
@@ -47,6 +57,11 @@ class BearingRead(BaseModel):
     source: str | None = Field(description="Where the numbers come from.")
     fault_orders: FaultOrders = Field(description="Fault frequencies in shaft orders.")
     created_at: datetime | None = Field(description="When it was defined; null if built-in.")
+
+    @field_validator("source")
+    @classmethod
+    def _blank_is_none(cls, source: str | None) -> str | None:
+        return source or None
 
 
 class BearingList(BaseModel):

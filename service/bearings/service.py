@@ -31,18 +31,6 @@ class ResolvedBearing:
     geometry: BearingGeometry
 
 
-def geometry_of(row: Bearing) -> BearingGeometry:
-    """The model geometry of an organization's bearing row."""
-    return BearingGeometry(
-        name=row.name,
-        n_balls=row.n_balls,
-        ball_diameter_m=row.ball_diameter_mm * _MM,
-        pitch_diameter_m=row.pitch_diameter_mm * _MM,
-        contact_angle_rad=math.radians(row.contact_angle_deg),
-        source=row.source or "",
-    )
-
-
 def _catalogue_name(ref: str, *, prefix: bool = True) -> str | None:
     try:
         return get_bearing(ref, prefix=prefix).name
@@ -69,7 +57,7 @@ def find_bearing(session: Session, org_id: uuid.UUID, ref: str) -> ResolvedBeari
         else repository.get_bearing_by_name(session, org_id, ref)
     )
     if row is not None:
-        return ResolvedBearing(name=row.name, bearing_id=row.id, geometry=geometry_of(row))
+        return ResolvedBearing(name=row.name, bearing_id=row.id, geometry=row.geometry)
     name = _catalogue_name(ref)
     if name is None:
         return None
@@ -99,44 +87,38 @@ def geometry_for(
     if bearing_id is not None:
         row = repository.get_bearing_by_id(session, org_id, bearing_id)
         if row is not None:
-            return geometry_of(row)
+            return row.geometry
     return get_bearing(bearing_name)
 
 
-def _read(
-    geometry: BearingGeometry, *, row: Bearing | None = None, source: str | None = None
-) -> BearingRead:
-    orders = fault_orders(geometry)
+def _catalogue_read(geometry: BearingGeometry) -> BearingRead:
+    """A catalogue bearing in the API's units (mm, degrees)."""
     return BearingRead(
-        id=row.id if row is not None else None,
+        id=None,
         name=geometry.name,
-        builtin=row is None,
+        builtin=True,
         n_balls=geometry.n_balls,
-        ball_diameter_mm=row.ball_diameter_mm if row else geometry.ball_diameter_m / _MM,
-        pitch_diameter_mm=row.pitch_diameter_mm if row else geometry.pitch_diameter_m / _MM,
-        contact_angle_deg=row.contact_angle_deg
-        if row
-        else math.degrees(geometry.contact_angle_rad),
-        source=source if source is not None else (geometry.source or None),
-        fault_orders=FaultOrders(
-            ftf=orders.ftf_hz, bpfo=orders.bpfo_hz, bpfi=orders.bpfi_hz, bsf=orders.bsf_hz
-        ),
-        created_at=row.created_at if row is not None else None,
+        ball_diameter_mm=geometry.ball_diameter_m / _MM,
+        pitch_diameter_mm=geometry.pitch_diameter_m / _MM,
+        contact_angle_deg=math.degrees(geometry.contact_angle_rad),
+        source=geometry.source,
+        fault_orders=FaultOrders.model_validate(fault_orders(geometry)),
+        created_at=None,
     )
 
 
 def read_resolved(session: Session, org_id: uuid.UUID, resolved: ResolvedBearing) -> BearingRead:
     if resolved.bearing_id is None:
-        return _read(resolved.geometry)
+        return _catalogue_read(resolved.geometry)
     row = repository.get_bearing_by_id(session, org_id, resolved.bearing_id)
     assert row is not None
-    return _read(resolved.geometry, row=row)
+    return BearingRead.model_validate(row)
 
 
 def list_bearings(session: Session, org_id: uuid.UUID) -> list[BearingRead]:
     """The catalogue, then the organization's bearings."""
-    builtin = [_read(geometry) for _, geometry in sorted(CATALOGUE.items())]
-    own = [_read(geometry_of(row), row=row) for row in repository.list_bearings(session, org_id)]
+    builtin = [_catalogue_read(geometry) for _, geometry in sorted(CATALOGUE.items())]
+    own = [BearingRead.model_validate(row) for row in repository.list_bearings(session, org_id)]
     return builtin + own
 
 
@@ -164,7 +146,7 @@ def create_bearing(session: Session, org_id: uuid.UUID, payload: BearingCreate) 
         source=payload.source,
     )
     try:
-        geometry = geometry_of(row)
+        geometry = row.geometry
     except ParameterError as exc:
         raise Unprocessable(f"invalid bearing geometry: {exc}") from exc
     orders = fault_orders(geometry).as_dict()
@@ -175,4 +157,4 @@ def create_bearing(session: Session, org_id: uuid.UUID, payload: BearingCreate) 
         session.flush()
     except IntegrityError as exc:
         raise Conflict(f"your organization already has a bearing named {name!r}") from exc
-    return _read(geometry, row=row)
+    return BearingRead.model_validate(row)

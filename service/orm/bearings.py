@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import math
 import uuid
 from datetime import datetime
+from typing import ClassVar
 
 from sqlalchemy import (
     CheckConstraint,
@@ -17,6 +19,7 @@ from sqlalchemy import (
 )
 from sqlalchemy.orm import Mapped, mapped_column
 
+from model.bearing import BearingGeometry, FaultFrequencies, fault_orders
 from service.orm.base import Base
 from service.orm.types import UTCDateTime, new_id, utcnow
 
@@ -43,3 +46,23 @@ class Bearing(Base):
     contact_angle_deg: Mapped[float] = mapped_column(Float, default=0.0)
     source: Mapped[str | None] = mapped_column(Text)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+    # the built-in catalogue is model.bearing's geometries, never rows
+    builtin: ClassVar[bool] = False
+
+    @property
+    def geometry(self) -> BearingGeometry:
+        """The model geometry (SI units); raises ``ParameterError`` when it is not one."""
+        return BearingGeometry(
+            name=self.name,
+            n_balls=self.n_balls,
+            ball_diameter_m=self.ball_diameter_mm * 1e-3,
+            pitch_diameter_m=self.pitch_diameter_mm * 1e-3,
+            contact_angle_rad=math.radians(self.contact_angle_deg),
+            source=self.source or "",
+        )
+
+    @property
+    def fault_orders(self) -> FaultFrequencies:
+        """The fault frequencies in shaft orders."""
+        return fault_orders(self.geometry)

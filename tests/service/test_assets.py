@@ -27,6 +27,16 @@ def test_creates_and_gets_an_asset(client, auth) -> None:
     assert [a["id"] for a in listed] == [asset["id"]]
 
 
+def test_an_assets_points_come_by_name_whatever_order_they_were_made_in(client, auth) -> None:
+    asset = _asset(client, auth)
+    made = [_point(client, auth, asset["id"], name=name) for name in ("NDE", "DE axial", "Motor")]
+    got = client.get(f"/v1/assets/{asset['id']}", headers=auth).json()
+    assert [p["name"] for p in got["points"]] == ["DE axial", "Motor", "NDE"]
+    assert sorted(got["points"], key=lambda p: p["created_at"]) == made
+    (listed,) = client.get("/v1/assets", headers=auth).json()["items"]
+    assert listed == got
+
+
 def test_rejects_duplicate_asset_name_with_409(client, auth) -> None:
     _asset(client, auth)
     response = client.post("/v1/assets", headers=auth, json={"name": "pump 7"})

@@ -53,6 +53,15 @@ def test_gets_a_bearing_by_id_by_name_and_by_catalogue_name(client, auth) -> Non
     assert builtin.status_code == 200 and builtin.json()["n_balls"] == 7
 
 
+def test_a_blank_source_reads_as_null_like_a_missing_one(client, auth) -> None:
+    blank = client.post("/v1/bearings", headers=auth, json={**OWN, "source": ""})
+    missing = client.post("/v1/bearings", headers=auth, json={**OWN, "name": "x", "source": None})
+    assert blank.status_code == missing.status_code == 201, blank.text
+    assert blank.json()["source"] is None and missing.json()["source"] is None
+    listed = {b["name"]: b for b in client.get("/v1/bearings", headers=auth).json()["items"]}
+    assert listed[OWN["name"]] == blank.json() and listed["x"] == missing.json()
+
+
 def test_unknown_bearing_is_404(client, auth) -> None:
     response = client.get("/v1/bearings/no-such-bearing", headers=auth)
     assert response.status_code == 404
