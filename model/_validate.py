@@ -90,6 +90,20 @@ def signal_1d(name: str, samples: object, *, min_length: int = 16) -> np.ndarray
         arr = np.asarray(samples, dtype=np.float64)
     except (TypeError, ValueError):
         raise ParameterError(f"{name} must be an array of numbers, got {samples!r}") from None
+    return _finite_1d(name, arr, min_length)
+
+
+def real_1d(name: str, samples: object, *, min_length: int = 16) -> np.ndarray:
+    """``samples`` as a finite 1-D array of real numbers (float or integer) of at least
+    ``min_length`` values, in its own dtype: no float64 copy of a record that is used a
+    block at a time (other inputs are converted as by :func:`signal_1d`)."""
+    arr = np.asarray(samples)
+    if arr.dtype.kind not in "fiu":
+        return signal_1d(name, arr, min_length=min_length)
+    return _finite_1d(name, arr, min_length)
+
+
+def _finite_1d(name: str, arr: np.ndarray, min_length: int) -> np.ndarray:
     if arr.ndim != 1:
         raise ParameterError(f"{name} must be 1-D, got shape {arr.shape}")
     if arr.size < min_length:

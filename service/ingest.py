@@ -3,12 +3,12 @@ simulation.
 
 Open the upload (``service.readers``: the layout and size checked, the samples not read
 yet), merge its metadata, settle the diagnosis inputs (``service.settle``) and
-check them against the limits, stage the samples (``service.storage``: converted,
-checked and hashed a chunk at a time into a temporary ``.npy`` file, so that a long
-record is never held whole in the server), adopt that file as the blob, commit the row
-with its queued diagnosis, then diagnose. That commit is the only one here, before the
-diagnosis: a 201 never depends on the diagnosis, and SQLite's write lock is not held
-while it computes.
+check them against the limits, stage the samples (``service.storage``: checked and
+hashed a chunk at a time into a temporary ``.npy`` file, in the float type the client
+sent, else float64, so that a long record is never held whole in the server), adopt
+that file as the blob, commit the row with its queued diagnosis, then diagnose. That
+commit is the only one here, before the diagnosis: a 201 never depends on the diagnosis,
+and SQLite's write lock is not held while it computes.
 """
 
 from __future__ import annotations
@@ -247,8 +247,9 @@ def _fingerprint(resolved: dict[str, Any]) -> hashlib._Hash:
     """The Idempotency-Key fingerprint of a request, seeded with its resolved metadata.
 
     The float64 bytes of its samples follow (``BlobStore.stage`` feeds them as it writes
-    them): the hash of the two, as rows stored earlier hold it, so that a retry matches
-    whatever form (raw, ``.npy``, ...) its body comes in.
+    them, whatever dtype it stores): the hash of the two, as rows stored earlier hold it,
+    so that a retry matches whatever form (raw, ``.npy``, float32 or float64, ...) its
+    body comes in, and a retry of a request first stored as float64 still matches.
     """
     return hashlib.sha256(json.dumps(resolved, sort_keys=True, default=str).encode())
 
@@ -363,7 +364,12 @@ def ingest_record(
     store = BlobStore(settings.blob_dir)
     request_hash = _fingerprint(resolved)
     with _reader_errors(), _storage_errors(record_id):
-        staged = store.stage(decoded.chunks(), decoded.n_samples, data_digests=[request_hash])
+        staged = store.stage(
+            decoded.chunks(),
+            decoded.n_samples,
+            dtype=decoded.dtype,
+            data_digests=[request_hash],
+        )
     fingerprint = request_hash.hexdigest()
     with staged:  # the staged file goes on every way out, unless it became the blob
         if idempotency_key is not None:
@@ -384,6 +390,7 @@ def ingest_record(
         load_n=settled.load_n,
         units=meta.units or "g",
         n_samples=staged.n_samples,
+        dtype=staged.dtype,
         source_format=decoded.source_format,
         measured_at=measured_at,
         created_at=now,

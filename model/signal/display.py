@@ -20,7 +20,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from model._validate import band as check_band
-from model._validate import positive, signal_1d
+from model._validate import positive, real_1d
 from model.errors import ParameterError
 
 
@@ -107,7 +107,7 @@ def display_spectra(
     ``w^2``-weighted mean of ``|c|^2``, twice zero-padded.
     """
     fs = positive("fs_hz", fs_hz)
-    x = signal_1d("samples", samples)
+    x = real_1d("samples", samples)  # the segments are float32 copies: no float64 one
     seg = positive("segment_s", segment_s)
     lo_hi = check_band("band_hz", band_hz, fs_hz=fs) if band_hz is not None else None
     length = min(x.size, sfft.next_fast_len(math.ceil(seg * fs), real=True))

@@ -14,7 +14,7 @@ from typing import Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
-from model._validate import signal_1d
+from model._validate import real_1d, signal_1d
 from model.errors import ParameterError
 
 T = TypeVar("T")
@@ -52,15 +52,8 @@ class RecordSource:
             n = int(samples.n_samples)
             self._source = samples
         else:
-            arr = np.asarray(samples)
-            if arr.dtype.kind not in "fiu":  # not a real number type: convert it whole
-                arr = signal_1d(name, arr, min_length=min_length)
-            if arr.ndim != 1:
-                raise ParameterError(f"{name} must be 1-D, got shape {arr.shape}")
-            if not np.isfinite(arr).all():
-                raise ParameterError(f"{name} must be finite, got NaN or inf")
-            n = arr.size
-            self._array = arr
+            self._array = real_1d(name, samples, min_length=min_length)
+            n = self._array.size
         if n < min_length:
             raise ParameterError(f"{name} must hold at least {min_length} samples, got {n}")
         self.n_samples = n

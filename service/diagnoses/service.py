@@ -209,9 +209,8 @@ def list_records(
 
 
 def read_samples(settings: Settings, record: Record) -> np.ndarray:
-    """The stored samples of ``record``, float64."""
-    samples = BlobStore(settings.blob_dir).read_samples(record.blob_key)
-    return np.asarray(samples, dtype=np.float64)
+    """The stored samples of ``record``, float64 (whatever dtype the blob holds)."""
+    return BlobStore(settings.blob_dir).read_samples(record.blob_key)
 
 
 def _load_of(record: Record, point: Point | None, load_n: float | None) -> _Load:

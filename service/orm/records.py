@@ -62,6 +62,12 @@ class Record(Base):
     load_n: Mapped[float | None] = mapped_column(Float)
     units: Mapped[str] = mapped_column(String(8))
     n_samples: Mapped[int] = mapped_column(Integer)
+    # the blob's sample type: float16, float32 or float64 (what the client sent, else float64)
+    dtype: Mapped[str] = mapped_column(
+        String(8),
+        CheckConstraint("dtype IN ('float16', 'float32', 'float64')", name="dtype"),
+        server_default="float64",
+    )
     source_format: Mapped[str] = mapped_column(String(16))
     measured_at: Mapped[datetime] = mapped_column(UTCDateTime)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)

@@ -1,11 +1,13 @@
-"""Decoders of accelerometer records: bytes or a file into float64 samples.
+"""Decoders of accelerometer records: bytes or a file into samples, in the float type the
+file stores (float16, float32 or float64) or float64 (integers, scaled PCM, text).
 
 Modules
 -------
 _base
     ``DecodedRecord``, the errors (``ReaderError`` and its subclasses ``TooManySamples``
-    and ``UnsupportedFormat``) and the checks every decoder ends with (1-D, non-empty,
-    finite, under ``max_samples``).
+    and ``UnsupportedFormat``), the checks every decoder ends with (1-D, non-empty,
+    finite, under ``max_samples``) and ``sample_dtype``: which of ``SAMPLE_DTYPES`` a
+    record's samples are kept in.
 _dispatch
     ``decode_samples``: picks the decoder from the content type, the file name or the
     magic number; ``stream_samples``, the same handing out ``StreamedRecord`` chunks (raw
@@ -27,12 +29,14 @@ and says what is wrong.
 
 from service.readers._base import (
     CHUNK_SAMPLES,
+    SAMPLE_DTYPES,
     DecodedRecord,
     ReaderError,
     StreamedRecord,
     TooManyBytes,
     TooManySamples,
     UnsupportedFormat,
+    sample_dtype,
 )
 from service.readers._dispatch import (
     decode_samples,
@@ -46,6 +50,7 @@ from service.readers._isolated import Limits as DecoderLimits
 
 __all__ = [
     "CHUNK_SAMPLES",
+    "SAMPLE_DTYPES",
     "DecodeLimit",
     "DecodedRecord",
     "DecoderLimits",
@@ -56,6 +61,7 @@ __all__ = [
     "UnsupportedFormat",
     "decode_samples",
     "detect_format",
+    "sample_dtype",
     "stream_samples",
     "supported_content_types",
     "supported_extensions",

@@ -22,6 +22,25 @@ _NUMERIC_KINDS = "fiu"
 # Samples a streamed record converts and checks at a time: 1 MiB of float64, so that a
 # long record is never held whole (nor its stored values beside their float64 copy).
 CHUNK_SAMPLES = (1 << 20) // 8
+# The float types a record keeps as uploaded (little-endian); everything else (integers,
+# scaled PCM, extended precision, text) becomes float64, which holds any int32 exactly.
+SAMPLE_DTYPES: dict[str, np.dtype] = {
+    name: np.dtype(name).newbyteorder("<") for name in ("float16", "float32", "float64")
+}
+_FLOAT64 = SAMPLE_DTYPES["float64"]
+
+
+def sample_dtype(stored: np.dtype, *, scaled: bool = False) -> np.dtype:
+    """The dtype a record's samples are kept in, given the file's ``stored`` dtype.
+
+    A float16, float32 or float64 series keeps its type (in little-endian order), so
+    that its download is the upload bit for bit; integers and values a reader had to
+    scale (PCM WAV) are float64, the type their scaled values are computed in.
+    """
+    stored = np.dtype(stored)
+    if scaled or stored.kind != "f":
+        return _FLOAT64
+    return SAMPLE_DTYPES.get(stored.name, _FLOAT64)
 
 
 class ReaderError(ValueError):
@@ -56,8 +75,9 @@ class DecodedRecord:
     Attributes
     ----------
     samples
-        float64, 1-D, C-contiguous, finite, read-only; in the file's own units (PCM WAV
-        integers are scaled to full scale = 1.0).
+        1-D, C-contiguous, finite, read-only, in ``sample_dtype`` of the file's: float16,
+        float32 or float64 as stored (little-endian), float64 for anything else; in the
+        file's own units (PCM WAV integers are scaled to full scale = 1.0).
     fs_hz
         Sampling rate from the file (header, field or time column), or None.
     rpm
@@ -83,6 +103,11 @@ class DecodedRecord:
         return int(self.samples.shape[0])
 
     @property
+    def dtype(self) -> np.dtype:
+        """The samples' dtype: what the record is stored as."""
+        return self.samples.dtype
+
+    @property
     def duration_s(self) -> float | None:
         return None if self.fs_hz is None else self.n_samples / self.fs_hz
 
@@ -91,8 +116,9 @@ class DecodedRecord:
 class StreamedRecord:
     """A record whose layout is checked and whose samples are handed out a chunk at a time.
 
-    ``chunks()`` yields float64, 1-D, finite arrays of at most ``CHUNK_SAMPLES`` that
-    together are the samples ``DecodedRecord`` would hold; a non-finite value raises the
+    ``chunks()`` yields 1-D, finite arrays of ``dtype`` (``sample_dtype`` of the file's)
+    of at most ``CHUNK_SAMPLES`` that together are the samples ``DecodedRecord`` would
+    hold; a non-finite value raises the
     same ``ReaderError`` as decoding whole, once every chunk has been scanned (the message
     counts them all), and no chunk from the first bad one on is yielded. Raw and ``.npy``
     bodies are read from their source as the chunks are taken, so the ingest path writes
@@ -104,6 +130,7 @@ class StreamedRecord:
     fs_hz: float | None
     rpm: float | None
     source_format: str
+    dtype: np.dtype
     read_chunks: Callable[[], Iterator[np.ndarray]]
     channel: str | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
@@ -117,6 +144,7 @@ class StreamedRecord:
             fs_hz=decoded.fs_hz,
             rpm=decoded.rpm,
             source_format=decoded.source_format,
+            dtype=decoded.dtype,
             read_chunks=lambda: (
                 samples[start : start + CHUNK_SAMPLES]
                 for start in range(0, samples.shape[0], CHUNK_SAMPLES)
@@ -136,11 +164,13 @@ class StreamedRecord:
             fs_hz=None,
             rpm=None,
             source_format=fmt,
+            dtype=sample_dtype(dtype),
             read_chunks=partial(
                 _stream_values,
                 source,
                 offset=offset,
                 dtype=dtype,
+                to=sample_dtype(dtype),
                 count=n_samples,
                 fmt=fmt,
                 what=what,
@@ -149,13 +179,13 @@ class StreamedRecord:
         )
 
     def chunks(self) -> Iterator[np.ndarray]:
-        """The samples in order, a checked float64 chunk at a time (see the class)."""
+        """The samples in order, a checked chunk of ``dtype`` at a time (see the class)."""
         return self.read_chunks()
 
     def decode(self) -> DecodedRecord:
-        """All the samples in one read-only float64 array, filled a chunk at a time (the
-        stored values are never held whole beside it)."""
-        samples = np.empty(self.n_samples, dtype=np.float64)
+        """All the samples in one read-only array of ``dtype``, filled a chunk at a time
+        (the stored values are never held whole beside it)."""
+        samples = np.empty(self.n_samples, dtype=self.dtype)
         start = 0
         for chunk in self.chunks():
             samples[start : start + chunk.shape[0]] = chunk
@@ -286,8 +316,9 @@ def finish(
     values = np.asarray(values)
     shape = check_layout(values.shape, values.dtype, fmt, what)
     check_count(shape[0], max_samples, fmt, what)
+    kept = sample_dtype(values.dtype, scaled=scale is not None)
     with np.errstate(invalid="ignore", over="ignore"):  # non-finite values are named below
-        samples = np.ascontiguousarray(values.reshape(shape), dtype=np.float64)
+        samples = np.ascontiguousarray(values.reshape(shape), dtype=kept)
         if scale is not None:
             samples = samples * scale
     check_finite(samples, fmt, what)
@@ -337,10 +368,17 @@ def check_finite(samples: np.ndarray, fmt: str, what: str) -> None:
 
 
 def _stream_values(
-    source: Input, *, offset: int, dtype: np.dtype, count: int, fmt: str, what: str
+    source: Input,
+    *,
+    offset: int,
+    dtype: np.dtype,
+    to: np.dtype,
+    count: int,
+    fmt: str,
+    what: str,
 ) -> Iterator[np.ndarray]:
-    """The ``count`` values of ``dtype`` at byte ``offset`` of ``source`` as checked float64
-    chunks (``StreamedRecord.chunks``); the caller has checked that they are all there."""
+    """The ``count`` values of ``dtype`` at byte ``offset`` of ``source`` as checked chunks
+    of ``to`` (``StreamedRecord.chunks``); the caller has checked that they are all there."""
     non_finite = _NonFinite()
     with source.open() as f:
         f.seek(offset)
@@ -354,7 +392,7 @@ def _stream_values(
                     source_format=fmt,
                 )
             with np.errstate(invalid="ignore", over="ignore"):  # non-finite values: below
-                chunk = np.frombuffer(data, dtype=dtype).astype(np.float64, copy=False)
+                chunk = np.frombuffer(data, dtype=dtype).astype(to, copy=False)
             if non_finite.scan(chunk, start):
                 yield chunk
     non_finite.check(fmt, what)

@@ -199,7 +199,8 @@ def decode_samples(
     Returns
     -------
     DecodedRecord
-        float64 samples (1-D, finite, read-only) with the rate and speed the file gives.
+        Samples (1-D, finite, read-only; float16, float32 or float64 as the file stores
+        them, else float64: ``sample_dtype``) with the rate and speed the file gives.
 
     Raises
     ------

@@ -15,8 +15,9 @@ locks itself down before it reads a byte of the record:
   parent kills it past a wall-clock timeout.
 
 It then reads the request and the record's bytes from stdin and writes one JSON line
-and the float64 samples to stdout, which the parent copies to a temporary file a chunk at
-a time: the server never holds a record whole, whatever its format.
+and the samples (in their ``sample_dtype``) to stdout, which the parent copies to a
+temporary file a chunk at a time: the server never holds a record whole, whatever its
+format.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from typing import IO, Any, BinaryIO
 import numpy as np
 
 from service.readers._base import (
+    SAMPLE_DTYPES,
     DecodedRecord,
     Input,
     ReaderError,
@@ -59,7 +61,6 @@ _MAX_REPLY_LINE = 1 << 20
 _MAX_METADATA_CHARS = 64 * 1024
 _NOBODY = 65534
 _PR_SET_NO_NEW_PRIVS = 38
-_FLOAT64 = np.dtype("<f8")
 
 _CHILD_MAIN = "import sys; from service.readers._child import main; sys.exit(main(sys.argv[1:]))"
 # True in the child: the decoders run here instead of starting another child.
@@ -179,8 +180,9 @@ def decode_isolated(
 
     The errors are those of the decoder (``ReaderError`` and its subclasses, raised here
     as they were in the child), and ``DecodeLimit`` when the child runs out of memory or
-    time. The returned record reads its float64 samples from a temporary file in
-    ``spool_dir`` (unlinked already; it goes with the record).
+    time. The returned record reads its samples (float16, float32 or float64, as the
+    decoder kept them) from a temporary file in ``spool_dir`` (unlinked already; it goes
+    with the record).
     """
     limits = limits or Limits()
     request = json.dumps(
@@ -229,7 +231,10 @@ def decode_isolated(
         reply = json.loads(line) if line.endswith(b"\n") else None
         samples = None
         if reply is not None and reply.get("ok"):
-            samples = _copy_samples(process.stdout, int(reply["n_samples"]) * 8, spool_dir)
+            dtype = SAMPLE_DTYPES[reply["dtype"]]
+            samples = _copy_samples(
+                process.stdout, int(reply["n_samples"]) * dtype.itemsize, spool_dir
+            )
         process.stdout.close()
         status = process.wait()
     except BaseException:
@@ -252,11 +257,13 @@ def decode_isolated(
         fs_hz=reply["fs_hz"],
         rpm=reply["rpm"],
         source_format=reply["source_format"],
+        dtype=dtype,
         read_chunks=partial(
             _stream_values,
             Input(fileobj=samples),
             offset=0,
-            dtype=_FLOAT64,
+            dtype=dtype,
+            to=dtype,
             count=n_samples,
             fmt=reply["source_format"],
             what="samples",
@@ -424,11 +431,13 @@ def _serve(
             "source_format": record.source_format,
             "channel": record.channel,
             "metadata": metadata,
+            "dtype": record.dtype.name,
         },
     )
-    samples = record.samples.astype(_FLOAT64, copy=False)
-    for start in range(0, samples.shape[0], _CHUNK_BYTES // 8):
-        stdout.write(memoryview(samples[start : start + _CHUNK_BYTES // 8]))
+    samples = record.samples
+    per_write = _CHUNK_BYTES // samples.dtype.itemsize
+    for start in range(0, samples.shape[0], per_write):
+        stdout.write(memoryview(samples[start : start + per_write]))
     stdout.flush()
 
 

@@ -149,12 +149,17 @@ def get_record(
     "/{record_id}/samples",
     response_class=FileResponse,
     summary="Download a record's samples",
-    responses={200: {"content": {"application/x-npy": {}}, "description": "A .npy file."}},
+    responses={
+        200: {
+            "content": {"application/x-npy": {}},
+            "description": "A .npy file of the record's dtype (float16, float32 or float64).",
+        }
+    },
 )
 def get_samples(
     record_id: uuid.UUID, principal: ReadPrincipal, session: SessionDep, settings: SettingsDep
 ) -> FileResponse:
-    """The samples as a float64 ``.npy`` file, as stored."""
+    """The samples as the stored ``.npy`` file, in the record's ``dtype``."""
     record, path = service.samples_path(session, principal.org_id, record_id, settings)
     return FileResponse(
         path,

@@ -13,6 +13,7 @@ from service.timestamps import Instant
 
 Units = Literal["g", "m/s^2"]
 RawDtype = Literal["float32", "float64"]
+SampleDtype = Literal["float16", "float32", "float64"]
 
 
 class RecordMetadata(BaseModel):
@@ -78,11 +79,15 @@ class RecordRead(BaseModel):
     load_n: float | None = Field(description="Radial load, N (null: unknown).")
     units: Units = Field(description="Units of the samples.")
     n_samples: int = Field(description="Number of samples.")
+    dtype: SampleDtype = Field(
+        description="Type of the stored samples, the one GET .../samples returns: the "
+        "uploaded float type, float64 for integer, scaled (PCM WAV) or text uploads."
+    )
     duration_s: float = Field(description="Length of the record, s.")
     source_format: str = Field(description="Format it was uploaded in (raw, npy, wav, ...).")
     measured_at: datetime = Field(description="When it was measured (UTC).")
     created_at: datetime = Field(description="When it was stored (UTC).")
     samples_sha256: str = Field(
         validation_alias=AliasChoices("samples_sha256", "blob_sha256"),
-        description="SHA-256 of the stored .npy samples file.",
+        description="SHA-256 of the stored .npy samples file (the body of GET .../samples).",
     )

@@ -13,6 +13,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from service.readers import SAMPLE_DTYPES
+
 # A temporary file older than this is a leftover of a killed process.
 _STALE_TMP_S = 3600.0
 
@@ -34,8 +36,8 @@ class Digest(Protocol):
 
 @dataclass(frozen=True)
 class StagedSamples:
-    """float64 samples written as a whole ``.npy`` file in the store's tmp dir, hashed,
-    not yet a blob.
+    """Samples (float16, float32 or float64: ``dtype``) written as a whole ``.npy`` file
+    in the store's tmp dir, hashed, not yet a blob.
 
     Staging comes first so that a long record is written as it is read (never held whole)
     and the blob's hash is known before anything is committed; ``BlobStore.adopt`` then
@@ -45,6 +47,7 @@ class StagedSamples:
 
     path: Path
     n_samples: int
+    dtype: str
     sha256: str
     n_bytes: int
 
@@ -59,8 +62,9 @@ class StagedSamples:
 
 
 class _HashingWriter:
-    """A write-only file that hashes what goes through it; the samples' bytes alone also
-    go into ``data_digests`` (the caller's hashes of the samples, e.g. a request's)."""
+    """A write-only file that hashes what goes through it; the samples' values alone also
+    go into ``data_digests`` (the caller's hashes of the samples, e.g. a request's), as
+    float64 bytes whatever the dtype written, so that such a hash does not depend on it."""
 
     def __init__(self, raw: Any, data_digests: Iterable[Digest] = ()) -> None:
         self._raw = raw
@@ -74,38 +78,53 @@ class _HashingWriter:
         return int(self._raw.write(data))
 
     def write_samples(self, chunk: np.ndarray) -> None:
-        # slices of the chunk's own buffer, never copies of it
-        data = chunk.data.cast("B")
-        for start in range(0, len(data), _WRITE_CHUNK_BYTES):
-            piece = data[start : start + _WRITE_CHUNK_BYTES]
-            for digest in self._data_digests:
-                digest.update(piece)
-            self.write(piece)
+        # slices of the chunk's own buffer, never copies of it (but for the float64 values
+        # of a narrower slice that data_digests take)
+        per_write = _WRITE_CHUNK_BYTES // chunk.dtype.itemsize
+        for start in range(0, chunk.shape[0], per_write):
+            piece = chunk[start : start + per_write]
+            if self._data_digests:
+                wide = piece.astype(_FLOAT64, copy=False).data.cast("B")
+                for digest in self._data_digests:
+                    digest.update(wide)
+            self.write(piece.data.cast("B"))
 
 
 # Slices written (and hashed) at a time.
 _WRITE_CHUNK_BYTES = 1 << 20
-_FLOAT64 = np.dtype(np.float64)
+_FLOAT64 = SAMPLE_DTYPES["float64"]
 
 
-def _write_npy(writer: _HashingWriter, n_samples: int, chunks: Iterable[np.ndarray]) -> None:
-    """``n_samples`` float64 samples given in ``chunks`` as a ``.npy`` file, byte for byte
-    what ``np.save`` writes of them as one array.
+def _sample_dtype(dtype: np.dtype | str) -> np.dtype:
+    """``dtype`` as one the store keeps (``SAMPLE_DTYPES``), or a ValueError."""
+    kept = np.dtype(dtype)
+    if kept not in SAMPLE_DTYPES.values():
+        raise ValueError(
+            f"samples are stored as 1-D little-endian float16, float32 or float64, got {kept}"
+        )
+    return kept
+
+
+def _write_npy(
+    writer: _HashingWriter, n_samples: int, dtype: np.dtype, chunks: Iterable[np.ndarray]
+) -> None:
+    """``n_samples`` samples of ``dtype`` given in ``chunks`` as a ``.npy`` file, byte for
+    byte what ``np.save`` writes of them as one array.
 
     ``np.save`` would need the whole array; its header is a function of dtype and shape
     alone, and its data the samples' native bytes in order.
     """
     header = {
-        "descr": np.lib.format.dtype_to_descr(_FLOAT64),
+        "descr": np.lib.format.dtype_to_descr(dtype),
         "fortran_order": False,
         "shape": (n_samples,),
     }
     np.lib.format.write_array_header_1_0(writer, header)
     written = 0
     for chunk in chunks:
-        if chunk.dtype != _FLOAT64 or chunk.ndim != 1:
+        if chunk.dtype != dtype or chunk.ndim != 1:
             raise ValueError(
-                f"samples are stored as 1-D float64, got {chunk.dtype} of shape {chunk.shape}"
+                f"samples are stored as 1-D {dtype.name}, got {chunk.dtype} of shape {chunk.shape}"
             )
         writer.write_samples(np.ascontiguousarray(chunk))
         written += chunk.shape[0]
@@ -147,25 +166,29 @@ class BlobStore:
         chunks: Iterable[np.ndarray],
         n_samples: int,
         *,
+        dtype: np.dtype | str = _FLOAT64,
         data_digests: Iterable[Digest] = (),
     ) -> StagedSamples:
-        """Write ``n_samples`` float64 samples, given in ``chunks``, to a ``.npy`` file in
-        ``tmp_dir``; the samples' bytes also go into each of ``data_digests``.
+        """Write ``n_samples`` samples of ``dtype`` (float16, float32 or float64), given in
+        ``chunks``, to a ``.npy`` file in ``tmp_dir``; the samples' values, as float64
+        bytes, also go into each of ``data_digests``.
 
         Any error (from ``chunks`` too, e.g. a bad value in the last one) removes the file.
         """
+        kept = _sample_dtype(dtype)
         fd, name = tempfile.mkstemp(prefix="stage-", suffix=".npy", dir=self.tmp_dir)
         path = Path(name)
         try:
             with os.fdopen(fd, "wb") as raw:
                 writer = _HashingWriter(raw, data_digests)
-                _write_npy(writer, n_samples, chunks)
+                _write_npy(writer, n_samples, kept, chunks)
         except BaseException:
             path.unlink(missing_ok=True)
             raise
         return StagedSamples(
             path=path,
             n_samples=n_samples,
+            dtype=kept.name,
             sha256=writer.sha256.hexdigest(),
             n_bytes=writer.n_bytes,
         )
@@ -181,14 +204,16 @@ class BlobStore:
         return StoredBlob(key=key, sha256=staged.sha256, n_bytes=staged.n_bytes)
 
     def write_samples(self, key: str, samples: np.ndarray) -> StoredBlob:
-        """Store float64 ``samples`` as a ``.npy`` file durably; return its hash and size."""
+        """Store float16, float32 or float64 ``samples`` as a ``.npy`` file durably, in
+        their dtype; return its hash and size."""
         array = np.asarray(samples)
-        with self.stage([array], array.size) as staged:
+        with self.stage([array], array.size, dtype=array.dtype) as staged:
             return self.adopt(key, staged)
 
     def read_samples(self, key: str) -> np.ndarray:
-        """The samples of ``key``."""
-        return np.asarray(np.load(self.path(key), allow_pickle=False))
+        """The samples of ``key`` as float64, the type the analysis works in; a narrower
+        blob is converted from its memory map, never loaded whole beside that copy."""
+        return np.array(np.load(self.path(key), mmap_mode="r", allow_pickle=False), np.float64)
 
     def sha256_of(self, key: str) -> str:
         """The hash of the stored file (to check it against the row)."""

@@ -72,6 +72,22 @@ def test_signal_1d_names_shape_length_and_finiteness() -> None:
         check.signal_1d("x", ["a"] * 16)
 
 
+@pytest.mark.parametrize("dtype", ["<f2", "<f4", ">f4", "<f8", "<i2"])
+def test_real_1d_keeps_a_real_array_as_it_is(dtype: str) -> None:
+    x = np.arange(32).astype(dtype)
+    assert check.real_1d("x", x) is x
+    float16 = np.zeros(32, dtype="<f2")
+    float16[-1] = np.inf
+    with pytest.raises(ParameterError, match=r"x must be finite"):
+        check.real_1d("x", float16)
+    with pytest.raises(ParameterError, match=r"x must be 1-D, got shape \(2, 16\)"):
+        check.real_1d("x", x.reshape(2, 16))
+    with pytest.raises(ParameterError, match=r"x must hold at least 64 samples, got 32"):
+        check.real_1d("x", x, min_length=64)
+    # anything else is converted as signal_1d converts it
+    assert check.real_1d("x", [1.0] * 16).dtype == np.float64
+
+
 @pytest.mark.parametrize(
     ("value", "match"),
     [

@@ -2,10 +2,12 @@ from __future__ import annotations
 
 import uuid
 
+import pytest
 from alembic import command
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
 from sqlalchemy import inspect
+from sqlalchemy.exc import IntegrityError
 
 import service.orm.tables  # noqa: F401
 from service.db import alembic_config, downgrade, make_engine, migrate
@@ -89,3 +91,65 @@ def test_0004_queues_the_records_stored_before_it(database_url: str) -> None:
         with engine.begin() as connection:
             connection.execute(text("DELETE FROM organizations"))
         engine.dispose()
+
+
+def test_0007_says_float64_for_the_records_stored_before_it(app, client) -> None:
+    import hashlib
+    import io
+    from datetime import UTC, datetime
+
+    import numpy as np
+    from sqlalchemy import text
+
+    from service.storage import BlobStore
+    from tests.service.conftest import bearer, make_key
+
+    url = app.state.settings.database_url
+    key = make_key(app)
+    engine = app.state.engine
+    record_id = uuid.uuid4()
+    x = np.random.default_rng(5).standard_normal(12_000)
+    blob = BlobStore(app.state.settings.blob_dir).write_samples(f"old/{record_id}.npy", x)
+    now = datetime.now(UTC).replace(tzinfo=None).isoformat(sep=" ")
+
+    def as_key(value: uuid.UUID) -> str:  # Uuid columns: 32 hex digits on SQLite
+        return value.hex if engine.dialect.name == "sqlite" else str(value)
+
+    try:
+        downgrade(url, "0006_monitoring")
+        assert "dtype" not in {c["name"] for c in inspect(engine).get_columns("records")}
+        with engine.begin() as connection:
+            org = connection.execute(text("SELECT id FROM organizations")).scalar_one()
+            connection.execute(
+                text(
+                    "INSERT INTO records (id, organization_id, bearing_name, fs_hz, rpm, "
+                    "units, n_samples, source_format, measured_at, created_at, blob_key, "
+                    "blob_sha256, blob_bytes) VALUES (:id, :org, '6205-2RS JEM SKF', 12000, "
+                    "1797, 'g', :n, 'raw', :t, :t, :key, :sha, :bytes)"
+                ),
+                {
+                    "id": as_key(record_id),
+                    "org": org,
+                    "n": x.size,
+                    "t": now,
+                    "key": blob.key,
+                    "sha": blob.sha256,
+                    "bytes": blob.n_bytes,
+                },
+            )
+        migrate(url)
+        record = client.get(f"/v1/records/{record_id}", headers=bearer(key))
+        assert record.status_code == 200, record.text
+        assert record.json()["dtype"] == "float64"
+        samples = client.get(f"/v1/records/{record_id}/samples", headers=bearer(key))
+        assert samples.status_code == 200
+        assert hashlib.sha256(samples.content).hexdigest() == record.json()["samples_sha256"]
+        y = np.load(io.BytesIO(samples.content))
+        assert y.dtype == np.float64 and y.tobytes() == x.tobytes()
+        # the check holds on the migrated table too
+        with pytest.raises(IntegrityError), engine.begin() as connection:
+            connection.execute(
+                text("UPDATE records SET dtype = 'int16' WHERE id = :id"), {"id": as_key(record_id)}
+            )
+    finally:
+        migrate(url)

@@ -41,7 +41,7 @@ def test_rejects_a_key_that_leaves_the_store(tmp_path) -> None:
 
 def test_failed_write_leaves_no_file(tmp_path) -> None:
     store = BlobStore(tmp_path)
-    with pytest.raises(ValueError, match="1-D float64"):
+    with pytest.raises(ValueError, match="1-D little-endian float16, float32 or float64"):
         store.write_samples("a/b.npy", np.array([object()], dtype=object))
     assert not store.path("a/b.npy").exists()
     assert list(store.tmp_dir.iterdir()) == []

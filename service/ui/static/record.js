@@ -38,7 +38,7 @@
     row("Shaft speed", `${num(detail.shaft_speed_hz, 3)} Hz (${num(detail.shaft_speed_hz * 60, 1)} rpm, ${detail.speed_source})`);
     row("Bearing", record.bearing);
     row("Demodulation band", d && d.band_hz ? `${num(d.band_hz[0], 0)}–${num(d.band_hz[1], 0)} Hz` : "—");
-    row("Record", `${record.n_samples} samples at ${record.fs_hz} Hz (${record.duration_s.toFixed(2)} s), ${record.units}`);
+    row("Record", `${record.n_samples} ${record.dtype} samples at ${record.fs_hz} Hz (${record.duration_s.toFixed(2)} s), ${record.units}`);
     row("Diagnosis", d ? `${d.algorithm_version}, ${when(d.created_at)}` : record.diagnosis_status);
   }
   summary();

@@ -15,12 +15,21 @@ CSV = "text/csv"
 MAT = "application/x-matlab-data"
 
 
+def kept_dtype(stored: np.dtype) -> np.dtype:
+    """What a reader keeps of a stored series: its float16/32/64 (little-endian), else
+    float64."""
+    if stored.kind == "f" and stored.itemsize <= 8:
+        return stored.newbyteorder("<")
+    return np.dtype("<f8")
+
+
 def assert_exact(record: DecodedRecord, expected: np.ndarray) -> None:
-    assert record.samples.dtype == np.float64
+    """The record holds ``expected``, in the dtype a reader keeps of ``expected``'s."""
+    assert record.samples.dtype == kept_dtype(expected.dtype) == record.dtype
     assert record.samples.ndim == 1
     assert record.samples.flags.c_contiguous
     assert not record.samples.flags.writeable
-    np.testing.assert_array_equal(record.samples, expected.astype(np.float64))
+    np.testing.assert_array_equal(record.samples, expected)
 
 
 def _cwru(samples: np.ndarray) -> dict[str, np.ndarray]:

@@ -18,20 +18,20 @@ from service.readers import (
 
 def test_csv_single_column_round_trips_exactly(samples: np.ndarray) -> None:
     record = decode_samples(encode_csv(samples), content_type=CSV)
-    assert_exact(record, samples)
+    assert_exact(record, samples.astype(np.float64))  # text is read as float64
     assert (record.fs_hz, record.source_format) == (None, "csv")
 
 
 def test_csv_time_column_gives_the_rate(samples: np.ndarray) -> None:
     record = decode_samples(encode_csv(samples, header="time,accel", fs_hz=12000), filename="a.csv")
-    assert_exact(record, samples)
+    assert_exact(record, samples.astype(np.float64))
     assert record.fs_hz == pytest.approx(12000, rel=1e-9)
     assert (record.channel, record.metadata["time_column"]) == ("accel", "time")
 
 
 def test_csv_time_column_without_header(samples: np.ndarray) -> None:
     record = decode_samples(encode_csv(samples[:100], fs_hz=2560), content_type=CSV)
-    assert_exact(record, samples[:100])
+    assert_exact(record, samples[:100].astype(np.float64))
     assert record.fs_hz == pytest.approx(2560, rel=1e-9)
 
 
@@ -60,7 +60,10 @@ def test_csv_is_locale_free(samples: np.ndarray) -> None:
                 locale.setlocale(locale.LC_NUMERIC, name)
             except locale.Error:
                 continue
-            assert_exact(decode_samples(encode_csv(samples[:50]), content_type=CSV), samples[:50])
+            assert_exact(
+                decode_samples(encode_csv(samples[:50]), content_type=CSV),
+                samples[:50].astype(np.float64),
+            )
     finally:
         locale.setlocale(locale.LC_NUMERIC, before)
 

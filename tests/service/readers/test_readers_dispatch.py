@@ -73,7 +73,8 @@ def test_every_format_decodes_from_a_spooled_upload(samples: np.ndarray, rolled:
             upload.write(body)
             upload.seek(7)  # wherever the upload left it
             record = decode_samples(upload, content_type=content_type)
-        assert_exact(record, samples)
+        # numbers written as text are read back as float64
+        assert_exact(record, samples.astype(np.float64) if content_type in (CSV, JSON) else samples)
     h5 = encode_mat73({"acc": samples})
     with tempfile.SpooledTemporaryFile(max_size=10 if rolled else 10**8) as upload:
         upload.write(h5)

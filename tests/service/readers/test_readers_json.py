@@ -27,7 +27,7 @@ def test_json_round_trips_exactly(rng: np.random.Generator) -> None:
 
 def test_json_float32_stays_exact(samples: np.ndarray) -> None:
     record = decode_samples(encode_json(samples.astype(np.float64)), filename="r.json")
-    assert_exact(record, samples)
+    assert_exact(record, samples.astype(np.float64))
 
 
 def test_json_accepts_a_bare_list_and_problem_suffix() -> None:

@@ -23,7 +23,7 @@ from service.readers import (
 def test_mat_v5_cwru_layout(samples: np.ndarray, compressed: bool) -> None:
     data = encode_mat(_cwru(samples), compressed=compressed)
     record = decode_samples(data, content_type=MAT)
-    assert_exact(record, samples)
+    assert_exact(record, samples.astype(np.float64))  # CWRU stores doubles
     assert (record.source_format, record.channel, record.rpm, record.fs_hz) == (
         "mat",
         "X105_DE_time",
@@ -31,7 +31,9 @@ def test_mat_v5_cwru_layout(samples: np.ndarray, compressed: bool) -> None:
         None,
     )
     assert record.metadata["other_variables"] == ["X105_FE_time", "X105_BA_time"]
-    assert_exact(decode_samples(data, content_type=MAT, channel="fe"), 2 * samples)
+    assert_exact(
+        decode_samples(data, content_type=MAT, channel="fe"), 2 * samples.astype(np.float64)
+    )
     assert_exact(
         decode_samples(data, content_type=MAT, channel="X105_BA_time"),
         samples.astype(np.float64) / 3,
@@ -42,9 +44,9 @@ def test_mat_v7_3_cwru_layout(samples: np.ndarray, tmp_path: Path) -> None:
     path = tmp_path / "105.mat"
     path.write_bytes(encode_mat73(_cwru(samples)))
     record = decode_samples(path)
-    assert_exact(record, samples)
+    assert_exact(record, samples.astype(np.float64))
     assert (record.source_format, record.channel, record.rpm) == ("mat73", "X105_DE_time", 1797.0)
-    assert_exact(decode_samples(path, channel="FE"), 2 * samples)
+    assert_exact(decode_samples(path, channel="FE"), 2 * samples.astype(np.float64))
 
 
 @pytest.mark.parametrize("encode", [encode_mat, encode_mat73])

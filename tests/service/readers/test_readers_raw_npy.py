@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 from bcm_encoders import (
     encode_npy,
+    encode_npz,
     encode_raw,
     encode_wav,
 )
-from readers_support import NPY, OCTET, WAV, assert_exact
+from readers_support import NPY, NPZ, OCTET, WAV, assert_exact
 
 from service.readers import (
     CHUNK_SAMPLES,
@@ -164,7 +165,7 @@ def test_npy_over_max_samples_before_reading(samples: np.ndarray) -> None:
 def _joined(record: StreamedRecord) -> np.ndarray:
     chunks = list(record.chunks())
     for chunk in chunks:
-        assert chunk.dtype == np.float64 and chunk.ndim == 1 and chunk.size <= CHUNK_SAMPLES
+        assert chunk.dtype == record.dtype and chunk.ndim == 1 and chunk.size <= CHUNK_SAMPLES
     return np.concatenate(chunks)
 
 
@@ -196,6 +197,11 @@ def test_streamed_record_gives_the_decoded_samples_a_chunk_at_a_time(
             record = stream_samples(source, content_type=content_type, dtype=dtype)
             assert record.n_samples == whole.n_samples == x.size
             assert record.source_format == whole.source_format
+            assert (
+                record.dtype
+                == whole.dtype
+                == ("<f8" if stored in (">i2", "fortran-row") else stored)
+            )
             assert len(list(record.chunks())) == 3
             np.testing.assert_array_equal(_joined(record), whole.samples)
 
@@ -240,3 +246,19 @@ def test_other_formats_stream_their_decoded_samples(samples: np.ndarray) -> None
     record = stream_samples(body, content_type=WAV)
     assert record.fs_hz == 12_000 and record.source_format == "wav"
     np.testing.assert_array_equal(_joined(record), decode_samples(body, content_type=WAV).samples)
+
+
+@pytest.mark.parametrize(
+    ("stored", "kept"),
+    [("<f2", "<f2"), ("<f4", "<f4"), (">f4", "<f4"), ("<f8", "<f8"), ("<i2", "<f8")],
+)
+def test_isolated_decoder_hands_back_the_dtype_it_keeps(
+    rng: np.random.Generator, stored: str, kept: str
+) -> None:
+    # an npz is decoded in the child process: its samples come back over the pipe as kept
+    x = (rng.standard_normal(3 * CHUNK_SAMPLES // 2) * 100).astype(stored)
+    record = stream_samples(encode_npz(x, fs=12_000.0), content_type=NPZ)
+    assert record.dtype == np.dtype(kept)
+    joined = _joined(record)
+    assert joined.dtype == np.dtype(kept)
+    np.testing.assert_array_equal(joined, x.astype(kept))

@@ -42,6 +42,20 @@ def _samples(client, auth, record_id: str) -> np.ndarray:
     return np.load(io.BytesIO(response.content), allow_pickle=False)
 
 
+def _row(app, record_id: str):  # type: ignore[no-untyped-def]
+    """The record's row, detached from its session."""
+    import uuid
+
+    from service.db import session_scope
+    from service.orm.records import Record
+
+    with session_scope(app.state.engine) as session:
+        row = session.get(Record, uuid.UUID(record_id))
+        assert row is not None
+        session.expunge(row)
+        return row
+
+
 def _problem(response, status: int, *fragments: str) -> None:  # type: ignore[no-untyped-def]
     assert response.status_code == status, response.text
     assert response.headers["content-type"].startswith("application/problem+json")

@@ -30,8 +30,8 @@ def test_raw_float32_body_round_trips_to_identical_samples(client, auth) -> None
     assert record["duration_s"] == pytest.approx(x.size / FS_HZ)
     assert record["diagnosis_status"] == "pending" and record["diagnosis"] is None
     y = _samples(client, auth, record["id"])
-    assert y.dtype == np.float64
-    np.testing.assert_array_equal(y, x.astype(np.float64))
+    assert y.dtype == np.float32 and record["dtype"] == "float32"
+    assert y.tobytes() == x.tobytes()
 
 
 def test_raw_float64_body_round_trips_to_identical_samples(client, auth) -> None:

@@ -20,6 +20,7 @@ from tests.service.records.records_support import (
     _point,
     _post_raw,
     _problem,
+    _row,
     _samples,
     _signal,
 )
@@ -113,19 +114,6 @@ def _long_signal(dtype: str, *, seed: int = 3) -> np.ndarray:
     return np.random.default_rng(seed).standard_normal(n).astype(dtype)
 
 
-def _row(app, record_id: str):  # type: ignore[no-untyped-def]
-    import uuid
-
-    from service.db import session_scope
-    from service.orm.records import Record
-
-    with session_scope(app.state.engine) as session:
-        row = session.get(Record, uuid.UUID(record_id))
-        assert row is not None
-        session.expunge(row)
-        return row
-
-
 @pytest.mark.parametrize("dtype", ["float32", "float64"])
 def test_streamed_raw_body_is_stored_as_np_save_writes_its_samples(
     client, app, auth, dtype: str
@@ -135,17 +123,18 @@ def test_streamed_raw_body_is_stored_as_np_save_writes_its_samples(
     assert response.status_code == 201, response.text
     record = response.json()
     assert record["n_samples"] == x.size and record["source_format"] == "raw"
+    assert record["dtype"] == dtype
     expected = io.BytesIO()
-    np.save(expected, x.astype(np.float64), allow_pickle=False)
+    np.save(expected, x, allow_pickle=False)
     got = client.get(f"/v1/records/{record['id']}/samples", headers=auth)
     assert got.content == expected.getvalue()
     assert record["samples_sha256"] == hashlib.sha256(expected.getvalue()).hexdigest()
-    np.testing.assert_array_equal(_samples(client, auth, record["id"]), x.astype(np.float64))
+    np.testing.assert_array_equal(_samples(client, auth, record["id"]), x)
     row = _row(app, record["id"])
     blob = app.state.settings.blob_dir / row.blob_key
     assert blob.read_bytes() == expected.getvalue() and row.blob_bytes == blob.stat().st_size
-    # the Idempotency-Key fingerprint is the one rows stored before streaming hold: the
-    # resolved metadata, then the float64 samples
+    # the Idempotency-Key fingerprint is the one rows stored before streaming (and before
+    # samples kept their dtype) hold: the resolved metadata, then the float64 samples
     resolved = {
         "point_id": None,
         "bearing": row.bearing_name,
