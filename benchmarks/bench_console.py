@@ -6,7 +6,7 @@ the page's data is requested as the browser does on opening it: the record with 
 cursors (``/ui/api/records/{id}``) and the three charts reduced to 1,200 pixel columns
 (``/ui/api/records/{id}/traces``), the spectra cache emptied first, so every FFT is
 computed. Target: <= 0.3 s (median of several runs). Printed against a baseline of the
-same run: the download of the raw samples (``GET /v1/records/{id}/samples``, the 23 MB
+same run: the download of the raw samples (``GET /v1/records/{id}/samples``, the float32
 ``.npy`` a client would otherwise fetch and reduce itself), and ``np.load`` of the blob.
 A zoom (a second range of the spectrum, cache warm) is timed too. It prints one
 PASS/FAIL line and always exits 0.
