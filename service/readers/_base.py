@@ -118,9 +118,9 @@ class StreamedRecord:
 
     ``chunks()`` yields 1-D, finite arrays of ``dtype`` (``sample_dtype`` of the file's)
     of at most ``CHUNK_SAMPLES`` that together are the samples ``DecodedRecord`` would
-    hold; a non-finite value raises the
-    same ``ReaderError`` as decoding whole, once every chunk has been scanned (the message
-    counts them all), and no chunk from the first bad one on is yielded. Raw and ``.npy``
+    hold; a non-finite value raises the same ``ReaderError`` as decoding whole, once
+    every chunk has been scanned (the message counts them all), and no chunk from the
+    first bad one on is yielded. Raw and ``.npy``
     bodies are read from their source as the chunks are taken, so the ingest path writes
     the blob while it reads the body; other formats are decoded whole first
     (``StreamedRecord.of``).
@@ -159,18 +159,19 @@ class StreamedRecord:
     ) -> StreamedRecord:
         """``n_samples`` values of ``dtype`` at byte ``offset`` of ``source`` (all there),
         read as the chunks are taken; no rate or speed."""
+        kept = sample_dtype(dtype)
         return cls(
             n_samples=n_samples,
             fs_hz=None,
             rpm=None,
             source_format=fmt,
-            dtype=sample_dtype(dtype),
+            dtype=kept,
             read_chunks=partial(
                 _stream_values,
                 source,
                 offset=offset,
                 dtype=dtype,
-                to=sample_dtype(dtype),
+                to=kept,
                 count=n_samples,
                 fmt=fmt,
                 what=what,
