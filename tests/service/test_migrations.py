@@ -285,3 +285,46 @@ def test_0008_says_float64_for_the_records_stored_before_it(app, client) -> None
             )
     finally:
         migrate(url)
+
+
+def test_table_rebuilds_keep_the_rows_that_refer_to_them(app, client, auth) -> None:
+    # On SQLite a batch migration rebuilds a table (copy, drop, rename); with foreign
+    # keys on, the drop would null or delete the rows of other tables that refer to it:
+    # an alarm's diagnosis, a record's diagnoses.
+    from sqlalchemy import text
+
+    from tests.service.monitoring_support import make_iso_point, post_velocity
+
+    point_id = make_iso_point(client, auth)
+    rule = client.post(
+        f"/v1/points/{point_id}/alarm-rules",
+        json={"name": "v", "metric": "rms_velocity_mm_s", "alert_at": 2.8, "danger_at": 4.5},
+        headers=auth,
+    )
+    assert rule.status_code == 201, rule.text
+    post_velocity(client, auth, point_id, 1.0, hour=0)
+    post_velocity(client, auth, point_id, 5.0, hour=1)
+    url = app.state.settings.database_url
+    engine = app.state.engine
+
+    def links() -> list[tuple[object, ...]]:
+        with engine.connect() as connection:
+            return [
+                tuple(row)
+                for row in connection.execute(
+                    text(
+                        "SELECT a.id, a.diagnosis_id, a.record_id, "
+                        "(SELECT count(*) FROM diagnoses) FROM alarms a ORDER BY a.id"
+                    )
+                )
+            ]
+
+    before = links()
+    assert len(before) == 1 and before[0][1] is not None and before[0][3] == 2
+    try:
+        downgrade(url, "0006_monitoring")
+        assert links() == before
+        migrate(url)
+        assert links() == before
+    finally:
+        migrate(url)
