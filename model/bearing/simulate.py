@@ -348,14 +348,13 @@ def _initial_state(
         check.choice("initial_state", initial_state, ("equilibrium", "paper"))
         if initial_state == "paper":
             return np.array([PATIL_INITIAL_DISPLACEMENT_M, 0.0, PATIL_INITIAL_DISPLACEMENT_M, 0.0])
-        gap = defect_gap(0.0, params)
         x, y = _equilibrium_m(
             geometry,
             params.load_n,
             params.cage_phase_rad,
             params.load_deflection_factor_n_m15,
             params.clearance_m,
-            tuple(float(g) for g in gap),
+            tuple(defect_gap(0.0, params).tolist()),
         )
         return np.array([x, 0.0, y, 0.0])
     state = np.asarray(initial_state, dtype=float)

@@ -445,27 +445,62 @@ def _comb_layout(
     only through its axis, so the bands of one level share it (cached).
     """
     m_sb = n_sidebands if modulation_hz > 0 else 0
-    f_top = f_last - (_FLOOR_BINS // 2) * df
-    k_max = int(
-        min(n_harmonics, np.floor((f_top - m_sb * modulation_hz) / (f0 * (1 + slip_tolerance))))
-    )
-    orders = np.array([0] + [m for m in range(-m_sb, m_sb + 1) if m != 0])
+    orders = _orders(m_sb)
+    k_max = _harmonics_reached(f_last, df, f0, modulation_hz, m_sb, n_harmonics, slip_tolerance)
     if k_max < 1:
         none = np.zeros((0, 0), dtype=int)
         return np.arange(1, 1), orders, np.zeros(0), none, none.astype(bool), 0
     ks = np.arange(1, k_max + 1)
-    step = df / (2.0 * k_max)
-    grid = np.arange(f0 * (1 - slip_tolerance), f0 * (1 + slip_tolerance) + step, step)
-    freqs = _term_hz(grid[:, None], ks, orders, modulation_hz)
-    idx = np.clip(np.rint(freqs / df).astype(int), 0, n_bins - 1)
-    # Coincident with a shaft harmonic: counted at its noise mean (a shaft line
-    # is no evidence of a fault).
-    shaft_dist = np.abs(freqs - np.rint(freqs / fr) * fr)
-    coincident = shaft_dist <= _COINCIDENCE_BINS * df
-    n_grid = max(round(2 * slip_tolerance * f0 * k_max / df), 1)
+    grid = _slip_grid(f0, df, k_max, slip_tolerance)
+    idx, coincident = _term_bins(_term_hz(grid[:, None], ks, orders, modulation_hz), df, n_bins, fr)
+    n_grid = _n_grid(f0, df, k_max, slip_tolerance)
     for a in (ks, orders, grid, idx, coincident):
         a.setflags(write=False)
     return ks, orders, grid, idx, coincident, n_grid
+
+
+def _orders(m_sb: int) -> np.ndarray:
+    """Sideband orders of a comb's terms: the carrier, then -m_sb..m_sb without 0."""
+    return np.array([0] + [m for m in range(-m_sb, m_sb + 1) if m != 0])
+
+
+def _harmonics_reached(
+    f_last: float,
+    df: float,
+    f0: float,
+    modulation_hz: float,
+    m_sb: int,
+    n_harmonics: int,
+    slip_tolerance: float,
+) -> int:
+    """How many of a comb's ``n_harmonics`` (with their sidebands) the spectrum holds
+    below its last floor window, at the top of the slip range."""
+    f_top = f_last - (_FLOOR_BINS // 2) * df
+    return int(
+        min(n_harmonics, np.floor((f_top - m_sb * modulation_hz) / (f0 * (1 + slip_tolerance))))
+    )
+
+
+def _slip_grid(f0: float, df: float, k_max: int, slip_tolerance: float) -> np.ndarray:
+    """Fundamentals searched: ``f0 (1 +/- slip)`` in steps that move the top harmonic by
+    half a bin."""
+    step = df / (2.0 * k_max)
+    return np.arange(f0 * (1 - slip_tolerance), f0 * (1 + slip_tolerance) + step, step)
+
+
+def _n_grid(f0: float, df: float, k_max: int, slip_tolerance: float) -> int:
+    """Independent positions of a slip grid (the search's multiplicity)."""
+    return max(round(2 * slip_tolerance * f0 * k_max / df), 1)
+
+
+def _term_bins(
+    freqs: np.ndarray, df: float, n_bins: int, fr: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The bin of each term and whether it is coincident with a shaft harmonic (counted
+    at its noise mean: a shaft line is no evidence of a fault)."""
+    idx = np.clip(np.rint(freqs / df).astype(int), 0, n_bins - 1)
+    shaft_dist = np.abs(freqs - np.rint(freqs / fr) * fr)
+    return idx, shaft_dist <= _COINCIDENCE_BINS * df
 
 
 def _term_hz(
@@ -509,94 +544,69 @@ def decoy_rank(
     )
     avoid = np.array([r * f for f in avoid_hz for r in (1 / 2, 1.0, 2.0, 3.0)])
 
-    ks, _orders, _grid, idx, coincident, n_grid = _comb_layout(
-        df,
-        nses.ratio.size,
-        float(nses.frequency_hz[-1]),
-        fit.fault_hz,
-        shaft_speed_hz,
-        fit.modulation_hz,
-        int(fit.ks.size),
-        n_sb,
-        slip_tolerance,
-    )
-    if ks.size < min(fit.ks.size, 2):
-        return 1.0, 0  # the band does not reach this comb's harmonics
-    # judged as the family is: without its strongest term (one line is no comb)
-    terms = np.where(coincident, 1.0, nses.score[idx])
-    stat = float((terms.sum(axis=1) - terms.max(axis=1)).max()) + 1.0
-    own = gamma_logsf(stat, float(idx.shape[1]), 1.0) + float(np.log(max(n_grid, 1)))
     f_d = fit.fault_hz * factors
     if avoid.size:
         near = np.min(np.abs(avoid[:, None] - f_d[None, :]), axis=0)
         f_d = f_d[near >= slip_tolerance * f_d + 2.0 * df]
-    decoys = _decoy_log_p(
+    own, *scored = _best_comb_log_p(
         nses,
-        f_d.tolist(),
+        [fit.fault_hz, *f_d.tolist()],
         shaft_speed_hz=shaft_speed_hz,
         modulation_hz=fit.modulation_hz,
         n_harmonics=int(fit.ks.size),
         n_sidebands=n_sb,
         slip_tolerance=slip_tolerance,
     )
+    if own is None:
+        return 1.0, 0  # the band does not reach this comb's harmonics
+    decoys = [d for d in scored if d is not None]
     n_decoys = len(decoys)
     at_least = sum(decoy <= own for decoy in decoys)
     return (1.0 + at_least) / (1.0 + n_decoys), n_decoys
 
 
-def _decoy_log_p(
+def _best_comb_log_p(
     nses: NormalisedSES,
-    f_decoys: list[float],
+    fundamentals: list[float],
     *,
     shaft_speed_hz: float,
     modulation_hz: float,
     n_harmonics: int,
     n_sidebands: int,
     slip_tolerance: float,
-) -> list[float]:
-    """ln p of the best comb at each decoy fundamental, as ``decoy_rank``'s own comb.
+) -> list[float | None]:
+    """ln p of the best comb at each fundamental over its own slip grid, judged as the
+    family is: without its strongest term (one line is no comb). None where the band
+    holds fewer than ``min(n_harmonics, 2)`` of its harmonics.
 
-    The same layout as ``_comb_layout`` (term by term, the same arithmetic), but the
-    slip grids of all decoys with the same number of harmonics are stacked into one
-    array, so a few array operations score them all. Decoys whose band holds fewer
-    than ``min(n_harmonics, 2)`` harmonics are left out.
+    The layout is ``_comb_layout``'s, but the slip grids of all fundamentals that reach
+    the same number of harmonics are stacked into one array, so that a few array
+    operations score them all (``decoy_rank`` scores some 200).
     """
     df = nses.resolution_hz
-    n_bins = nses.ratio.size
-    f_top = float(nses.frequency_hz[-1]) - (_FLOOR_BINS // 2) * df
+    f_last = float(nses.frequency_hz[-1])
     m_sb = n_sidebands if modulation_hz > 0 else 0
-    orders = np.array([0] + [m for m in range(-m_sb, m_sb + 1) if m != 0])
+    orders = _orders(m_sb)
     groups: dict[int, list[tuple[int, float]]] = {}
-    for j, f0 in enumerate(f_decoys):
-        k_max = int(
-            min(
-                n_harmonics,
-                np.floor((f_top - m_sb * modulation_hz) / (f0 * (1 + slip_tolerance))),
-            )
-        )
+    for j, f0 in enumerate(fundamentals):
+        k_max = _harmonics_reached(f_last, df, f0, modulation_hz, m_sb, n_harmonics, slip_tolerance)
         if k_max >= max(min(n_harmonics, 2), 1):
             groups.setdefault(k_max, []).append((j, f0))
-    out: dict[int, float] = {}
+    out: list[float | None] = [None] * len(fundamentals)
     for k_max, members in groups.items():
-        ks = np.arange(1, k_max + 1)
-        step = df / (2.0 * k_max)
-        grids = [
-            np.arange(f0 * (1 - slip_tolerance), f0 * (1 + slip_tolerance) + step, step)
-            for _, f0 in members
-        ]
-        freqs = _term_hz(np.concatenate(grids)[:, None], ks, orders, modulation_hz)
-        idx = np.clip(np.rint(freqs / df).astype(int), 0, n_bins - 1)
-        shaft_dist = np.abs(freqs - np.rint(freqs / shaft_speed_hz) * shaft_speed_hz)
-        terms = np.where(shaft_dist <= _COINCIDENCE_BINS * df, 1.0, nses.score[idx])
+        grids = [_slip_grid(f0, df, k_max, slip_tolerance) for _, f0 in members]
+        freqs = _term_hz(
+            np.concatenate(grids)[:, None], np.arange(1, k_max + 1), orders, modulation_hz
+        )
+        idx, coincident = _term_bins(freqs, df, nses.ratio.size, shaft_speed_hz)
+        terms = np.where(coincident, 1.0, nses.score[idx])
         row_stat = terms.sum(axis=1) - terms.max(axis=1)
-        starts = np.cumsum([0] + [g.size for g in grids[:-1]])
-        best = np.maximum.reduceat(row_stat, starts)
+        best = np.maximum.reduceat(row_stat, np.cumsum([0] + [g.size for g in grids[:-1]]))
         for (j, f0), stat in zip(members, best, strict=True):
-            n_grid = max(round(2 * slip_tolerance * f0 * k_max / df), 1)
             out[j] = gamma_logsf(float(stat) + 1.0, float(idx.shape[1]), 1.0) + float(
-                np.log(max(n_grid, 1))
+                np.log(_n_grid(f0, df, k_max, slip_tolerance))
             )
-    return [out[j] for j in sorted(out)]
+    return out
 
 
 def line_on_shaft_harmonic(

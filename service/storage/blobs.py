@@ -95,7 +95,7 @@ _WRITE_CHUNK_BYTES = 1 << 20
 _FLOAT64 = SAMPLE_DTYPES["float64"]
 
 
-def _sample_dtype(dtype: np.dtype | str) -> np.dtype:
+def _checked_dtype(dtype: np.dtype | str) -> np.dtype:
     """``dtype`` as one the store keeps (``SAMPLE_DTYPES``), or a ValueError."""
     kept = np.dtype(dtype)
     if kept not in SAMPLE_DTYPES.values():
@@ -175,7 +175,7 @@ class BlobStore:
 
         Any error (from ``chunks`` too, e.g. a bad value in the last one) removes the file.
         """
-        kept = _sample_dtype(dtype)
+        kept = _checked_dtype(dtype)
         fd, name = tempfile.mkstemp(prefix="stage-", suffix=".npy", dir=self.tmp_dir)
         path = Path(name)
         try:
