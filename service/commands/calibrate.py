@@ -5,6 +5,12 @@ Diagnoses every record of ``model.diagnosis.calibration.make_bank(seed, n)`` (in
 verdict to whether it was right, and prints the coefficients to paste into
 ``model/diagnosis/calibration.py`` with the bank's reliability figures (``--json``:
 as JSON). No real record takes part.
+
+The bank's own figures are in-sample: the coefficients were fitted to those very
+verdicts. ``--holdout-seed`` also diagnoses a second bank of the same size drawn from
+another seed and gives the fitted model's figures on it (ECE, Brier score, log loss,
+wrong calls at >= 0.9), which is what a change of the bank or of the features should be
+judged on.
 """
 
 from __future__ import annotations
@@ -32,6 +38,12 @@ def register(sub: Any) -> None:
     )
     p.add_argument(
         "--rows", metavar="FILE.json", help="fit on the diagnoses --save-rows wrote (no run)"
+    )
+    p.add_argument(
+        "--holdout-seed",
+        type=int,
+        default=None,
+        help="also score the fitted model on a second bank of this seed (out of sample)",
     )
     p.set_defaults(func=_run)
 
@@ -78,45 +90,73 @@ def run_bank(seed: int, n: int, workers: int) -> list[dict[str, Any]]:
         return list(pool.map(_diagnose_one, jobs, chunksize=4))
 
 
-def fit(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """Coefficients per kind of verdict and the bank's reliability under them."""
-    from model.diagnosis.calibration import FAULT_LABELS, features, fit_calibration
+def _selected(rows: list[dict[str, Any]], kind: str) -> list[dict[str, Any]]:
+    """The rows whose verdict is of ``kind`` ("fault" or "healthy")."""
+    from model.diagnosis.calibration import FAULT_LABELS
+
+    return [
+        r
+        for r in rows
+        if (r["verdict"] in FAULT_LABELS if kind == "fault" else r["verdict"] == "healthy")
+    ]
+
+
+def _design(rows: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
+    """The calibration features of ``rows`` and whether each verdict was right."""
+    from model.diagnosis.calibration import features
+
+    x = np.array(
+        [
+            features(
+                r["verdict"],
+                r["significance"],
+                speed_refined=r["speed_refined"],
+                n_revolutions=r["n_revolutions"],
+                decoy_p=r["decoy_p"],
+            )
+            for r in rows
+        ]
+    )
+    return x, np.array([r["verdict"] == r["label"] for r in rows])
+
+
+def reliability(x: np.ndarray, right: np.ndarray, coefficients: np.ndarray) -> dict[str, Any]:
+    """How the logistic model of ``coefficients`` does on verdicts ``x`` (right or not)."""
+    p = 1.0 / (1.0 + np.exp(-(x @ coefficients)))
+    q = np.clip(p, 1e-12, 1.0 - 1e-12)
+    return {
+        "n": int(right.size),
+        "right": int(right.sum()),
+        "ece": _ece(p, right),
+        "brier": round(float(np.mean((p - right) ** 2)), 4),
+        "log_loss": round(float(-np.mean(np.where(right, np.log(q), np.log1p(-q)))), 4),
+        "wrong_at_0_9": int(((p >= 0.9) & ~right).sum()),
+        "calls_at_0_9": int((p >= 0.9).sum()),
+    }
+
+
+def fit(rows: list[dict[str, Any]], holdout: list[dict[str, Any]] | None = None) -> dict[str, Any]:
+    """Coefficients per kind of verdict and the bank's reliability under them; with
+    ``holdout`` (another bank's diagnoses) the same figures out of sample."""
+    from model.diagnosis.calibration import fit_calibration
 
     out: dict[str, Any] = {}
+    held: dict[str, Any] = {}
     for kind in ("fault", "healthy"):
-        sel = [
-            r
-            for r in rows
-            if (r["verdict"] in FAULT_LABELS if kind == "fault" else r["verdict"] == "healthy")
-        ]
+        sel = _selected(rows, kind)
         if not sel:
-            out[kind] = None
+            out[kind] = held[kind] = None
             continue
-        x = np.array(
-            [
-                features(
-                    r["verdict"],
-                    r["significance"],
-                    speed_refined=r["speed_refined"],
-                    n_revolutions=r["n_revolutions"],
-                    decoy_p=r["decoy_p"],
-                )
-                for r in sel
-            ]
-        )
-        y = np.array([r["verdict"] == r["label"] for r in sel])
+        x, y = _design(sel)
         w = fit_calibration(x, y)
-        p = 1.0 / (1.0 + np.exp(-(x @ w)))
-        out[kind] = {
-            "coefficients": [round(float(v), 4) for v in w],
-            "n": len(sel),
-            "right": int(y.sum()),
-            "ece": _ece(p, y),
-            "wrong_at_0_9": int(((p >= 0.9) & ~y).sum()),
-            "calls_at_0_9": int((p >= 0.9).sum()),
-        }
+        out[kind] = {"coefficients": [round(float(v), 4) for v in w], **reliability(x, y, w)}
+        if holdout is not None:
+            other = _selected(holdout, kind)
+            held[kind] = reliability(*_design(other), w) if other else None
     out["no_call"] = sum(r["verdict"] == "no_call" for r in rows)
     out["n_records"] = len(rows)
+    if holdout is not None:
+        out["holdout"] = {**held, "n_records": len(holdout)}
     return out
 
 
@@ -146,7 +186,18 @@ def _run(args: argparse.Namespace) -> int:
     if args.save_rows:
         with open(args.save_rows, "w", encoding="utf-8") as f:
             json.dump(rows, f)
-    result = {"seed": seed, **fit(rows)}
+    holdout = None
+    if args.holdout_seed is not None:
+        if args.holdout_seed == seed:
+            print(
+                "bearing-cm calibrate: --holdout-seed must differ from the bank seed",
+                file=sys.stderr,
+            )
+            return 2
+        holdout = run_bank(args.holdout_seed, n, args.workers)
+    result = {"seed": seed, **fit(rows, holdout)}
+    if holdout is not None:
+        result["holdout"]["seed"] = args.holdout_seed
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -155,12 +206,16 @@ def _run(args: argparse.Namespace) -> int:
             if r is None:
                 print(f"{kind}: no verdicts")
                 continue
-            print(
-                f"{kind}: n={r['n']} right={r['right']} ece={r['ece']} "
-                f"wrong>=0.9={r['wrong_at_0_9']}/{r['calls_at_0_9']}"
-            )
+            print(f"{kind}: {_figures(r)}")
             print(f"  coefficients = {tuple(r['coefficients'])}")
         print(f"no_call: {result['no_call']} of {result['n_records']}")
+        held = result.get("holdout")
+        if held is not None:
+            print(f"held-out bank (seed {held['seed']}, {held['n_records']} records):")
+            for kind in ("fault", "healthy"):
+                print(
+                    f"  {kind}: " + ("no verdicts" if held[kind] is None else _figures(held[kind]))
+                )
     return (
         0
         if all(
@@ -170,4 +225,12 @@ def _run(args: argparse.Namespace) -> int:
             for c in result[k]["coefficients"]
         )
         else 1
+    )
+
+
+def _figures(r: dict[str, Any]) -> str:
+    """One line of reliability figures."""
+    return (
+        f"n={r['n']} right={r['right']} ece={r['ece']} brier={r['brier']} "
+        f"log_loss={r['log_loss']} wrong>=0.9={r['wrong_at_0_9']}/{r['calls_at_0_9']}"
     )
