@@ -1,4 +1,5 @@
-"""What the service asks of the C allocator (glibc; a no-op elsewhere).
+"""What the service asks of the C allocator (glibc; a no-op elsewhere), and of the FFT
+plan cache.
 
 glibc gives each thread that contends for the heap an arena of its own, up to eight per
 CPU, and keeps the memory freed in an arena for reuse by that arena. A server that runs
@@ -11,6 +12,9 @@ the server and its workers 10-19 MiB smaller, in PSS, after 2,000 concurrent GET
 from __future__ import annotations
 
 import ctypes
+
+import numpy as np
+import scipy.fft
 
 _M_ARENA_MAX = -8  # mallopt parameter, <malloc.h>
 
@@ -30,7 +34,30 @@ def limit_arenas(n: int = 2) -> bool:
 
 
 def give_back_memory() -> None:
-    """Return the free pages of every arena to the system (after a long record)."""
+    """Drop the cached FFT plans, then return the free pages of every arena to the
+    system (after a long record)."""
+    drop_fft_plans()
     libc = _libc()
     if libc is not None:
         libc.malloc_trim(0)
+
+
+# scipy.fft's pocketfft keeps the plans (twiddle factors) of the last 16 transform lengths
+# of each kind; it has no call to empty that cache, and its author's advice is to run
+# transforms of small lengths, which push the large ones out (scipy issue 5986).
+_FFT_PLAN_CACHE = 16
+
+
+def drop_fft_plans() -> None:
+    """Evict the FFT plans a diagnosis left cached.
+
+    A long record's transforms (the block's spectrum, each level's band envelopes, the
+    averaging segments) leave plans of tens of MiB in the worker that ran it, held until
+    16 other lengths of the same kind are used. Transforms of 16 tiny lengths of each
+    kind (real and complex, double precision, the only ones the model uses) evict them
+    in about a millisecond; the next diagnosis plans its lengths again, which costs less.
+    """
+    for n in range(2, 2 + _FFT_PLAN_CACHE):
+        ones = np.ones(n)
+        scipy.fft.irfft(scipy.fft.rfft(ones), n)
+        scipy.fft.ifft(scipy.fft.fft(ones.astype(complex)))

@@ -18,8 +18,9 @@ __all__ = ["UNIT_FACTORS", "speed_unit_hint"]
 
 # rev/min <-> rev/s: the unit mistakes looked for.
 UNIT_FACTORS = (60.0, 1.0 / 60.0)
-# The analysed stretch: the first 2**20 samples resolve a 1 Hz shaft line at 50 kHz.
-_MAX_SAMPLES = 1 << 20
+# The analysed stretch: the first 2**19 samples (10.2 s at 51.2 kHz) hold 4 periods of a
+# shaft turning at 0.4 Hz, the comb's least; its spectrum is what the worker holds.
+_MAX_SAMPLES = 1 << 19
 _SEARCH_FRACTION = 0.1
 
 
