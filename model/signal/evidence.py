@@ -590,7 +590,7 @@ def _best_comb_log_p(
     groups: dict[int, list[tuple[int, float]]] = {}
     for j, f0 in enumerate(fundamentals):
         k_max = _harmonics_reached(f_last, df, f0, modulation_hz, m_sb, n_harmonics, slip_tolerance)
-        if k_max >= max(min(n_harmonics, 2), 1):
+        if k_max >= min(n_harmonics, 2):
             groups.setdefault(k_max, []).append((j, f0))
     out: list[float | None] = [None] * len(fundamentals)
     for k_max, members in groups.items():

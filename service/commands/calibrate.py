@@ -178,6 +178,11 @@ def _run(args: argparse.Namespace) -> int:
     if n < 1 or args.workers < 1:
         print("bearing-cm calibrate: --n and --workers must be >= 1", file=sys.stderr)
         return 2
+    if args.holdout_seed == seed:
+        print(
+            "bearing-cm calibrate: --holdout-seed must differ from the bank seed", file=sys.stderr
+        )
+        return 2
     if args.rows:
         with open(args.rows, encoding="utf-8") as f:
             rows = json.load(f)
@@ -186,15 +191,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.save_rows:
         with open(args.save_rows, "w", encoding="utf-8") as f:
             json.dump(rows, f)
-    holdout = None
-    if args.holdout_seed is not None:
-        if args.holdout_seed == seed:
-            print(
-                "bearing-cm calibrate: --holdout-seed must differ from the bank seed",
-                file=sys.stderr,
-            )
-            return 2
-        holdout = run_bank(args.holdout_seed, n, args.workers)
+    holdout = None if args.holdout_seed is None else run_bank(args.holdout_seed, n, args.workers)
     result = {"seed": seed, **fit(rows, holdout)}
     if holdout is not None:
         result["holdout"]["seed"] = args.holdout_seed

@@ -30,7 +30,7 @@ def test_dropping_the_fft_plans_gives_their_memory_back() -> None:
     # so that nothing else this test process did is counted
     code = (
         "import gc, numpy as np, scipy.fft\n"
-        "from service.malloc import drop_fft_plans, give_back_memory\n"
+        "from service.malloc import give_back_memory\n"
         "def rss_mib():\n"
         "    for line in open('/proc/self/status'):\n"
         "        if line.startswith('VmRSS'):\n"
