@@ -27,6 +27,7 @@ computed here.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -238,6 +239,13 @@ def harris_load_deflection_factor(geometry: BearingGeometry) -> float:
         If ``geometry`` is not a BearingGeometry.
     """
     check.instance("geometry", geometry, BearingGeometry)
+    return _harris_k(geometry)
+
+
+@functools.lru_cache(maxsize=64)
+def _harris_k(geometry: BearingGeometry) -> float:
+    # Cached: every case of a simulated batch asks for it, and each answer solves the
+    # two contact ellipses again (geometries are frozen, so the key is the bearing).
     inner = race_contact(geometry, "inner").load_deflection_factor_n_m15
     outer = race_contact(geometry, "outer").load_deflection_factor_n_m15
     return series_load_deflection_factor(inner, outer)

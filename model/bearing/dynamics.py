@@ -21,8 +21,12 @@ load zone.
 
 Two forms of the same right-hand side live here: :func:`equations_of_motion`, a plain
 numpy function for reference integrators (``scipy.integrate.solve_ivp``) and tests, and
-the numba kernel behind :func:`integrate_batch`, a fixed-step classical RK4 that runs
-many parameter sets in one call, in parallel threads over parameter sets.
+the numba kernels behind :func:`integrate_batch`, a fixed-step classical RK4 that runs
+many parameter sets in one call, in parallel threads over parameter sets. Sets that
+share the ball count and the step counts (a signature library's sizes and defects)
+advance in lockstep as lanes, so the ball sums of several sets run as one vector
+instruction; each set's arithmetic, and so every bit of its result, is the one-set
+kernel's.
 """
 
 from __future__ import annotations
@@ -330,6 +334,220 @@ def _integrate_kernel(cases, params, modes, n_balls, state0, dt, n_sub, n_skip, 
             start = end
 
 
+def _lanes_frame(fc, fsn, fp, defect, cos_off, sin_off, cj, sj, hit, dip):
+    # What a frame fixes for every lane: each ball's direction (cj, sj: z x lanes) and
+    # the ball in the defect with its dip, as _acceleration computes them. Two RK4
+    # stages share the midpoint frame, and a step's end serves the next step's start.
+    width, depth, mode = defect
+    n_lanes = fc.shape[0]
+    z = cos_off.shape[0]
+    spacing = 2.0 * math.pi / z
+    # Branch-free where it can be (it vectorizes); the sine only where a ball is in a defect.
+    for c in range(n_lanes):
+        psi0 = fp[c]
+        m = int(psi0 / spacing)
+        race = mode[c] == 1
+        psi = psi0 - m * spacing if race else psi0
+        inside = (race or mode[c] == 2) and psi < width[c]
+        hit[c] = ((z - m) % z if race else 0) if inside else -1
+        dip[c] = psi
+    for c in range(n_lanes):
+        if hit[c] >= 0:
+            dip[c] = depth[c] * math.sin(math.pi * dip[c] / width[c])
+        else:
+            dip[c] = 0.0
+    for j in range(z):
+        co = cos_off[j]
+        so = sin_off[j]
+        for c in range(n_lanes):
+            cj[j, c] = fc[c] * co - fsn[c] * so
+            sj[j, c] = fsn[c] * co + fc[c] * so
+
+
+def _lanes_accel(xs, vxs, ys, vys, contact, cj, sj, hit, dip, work, ax, ay):
+    # _acceleration of every lane at once, in a frame from _lanes_frame: the ball sum
+    # with the lanes innermost, which the compiler vectorizes; each lane's arithmetic is
+    # _acceleration's, in its order.
+    mass, damping, load, k, clearance = contact
+    fx, fy, deltas = work
+    n_lanes = xs.shape[0]
+    for c in range(n_lanes):
+        fx[c] = 0.0
+        fy[c] = 0.0
+    for j in range(cj.shape[0]):
+        # A ball out of contact in every lane adds exact zeros: skip its square roots.
+        n_contact = 0
+        for c in range(n_lanes):
+            gap = dip[c] if j == hit[c] else 0.0
+            delta = max(xs[c] * cj[j, c] + ys[c] * sj[j, c] - clearance[c] - gap, 0.0)
+            deltas[c] = delta
+            n_contact += delta > 0.0
+        if n_contact == 0:
+            continue
+        for c in range(n_lanes):
+            delta = deltas[c]
+            q = k[c] * delta * math.sqrt(delta)
+            fx[c] += q * cj[j, c]
+            fy[c] += q * sj[j, c]
+    for c in range(n_lanes):
+        ax[c] = (load[c] - damping[c] * vxs[c] - fx[c]) / mass[c]
+        ay[c] = (-damping[c] * vys[c] - fy[c]) / mass[c]
+
+
+def _lanes_advance(frame, turn, out):
+    # _advance of every lane, written out so that it vectorizes.
+    c0, s0, psi0 = frame
+    cos_half, sin_half, dpsi, period = turn
+    c1, s1, psi1 = out
+    for c in range(c0.shape[0]):
+        psi = psi0[c] + dpsi[c]
+        if psi >= period[c]:
+            psi -= period[c]
+        elif psi < 0.0:
+            psi += period[c]
+        c1[c] = c0[c] * cos_half[c] - s0[c] * sin_half[c]
+        s1[c] = s0[c] * cos_half[c] + c0[c] * sin_half[c]
+        psi1[c] = psi
+
+
+def _lanes_stage(state, a, slope, stage, velocities):
+    # The RK4 stage point state + a * slope of every lane (_slope's first line), and a
+    # copy of its velocities (the stage's displacement slopes).
+    x, vx, y, vy = state
+    kx, kvx, ky, kvy = slope
+    xs, vxs, ys, vys = stage
+    kx_out, ky_out = velocities
+    for c in range(x.shape[0]):
+        xs[c] = x[c] + a[c] * kx[c]
+        vxs[c] = vx[c] + a[c] * kvx[c]
+        ys[c] = y[c] + a[c] * ky[c]
+        vys[c] = vy[c] + a[c] * kvy[c]
+        kx_out[c] = vxs[c]
+        ky_out[c] = vys[c]
+
+
+def _lanes_kernel(lanes, params, modes, n_balls, state0, dt, n_sub, n_skip, out):
+    # _integrate_kernel for sets that share the ball count and the step counts: they
+    # advance in lockstep, one step of all lanes at a time, so the ball sums of the
+    # lanes run as vector instructions. Per lane, the same operations in the same order.
+    n_lanes = lanes.shape[0]
+    first = lanes[0]
+    z = n_balls[first]
+    sub = n_sub[first]
+    skip = n_skip[first]
+    n_out = out.shape[2]
+    offsets = 2.0 * math.pi * np.arange(z) / z
+    cos_off = np.cos(offsets)
+    sin_off = np.sin(offsets)
+    mass = np.empty(n_lanes)
+    damping = np.empty(n_lanes)
+    load = np.empty(n_lanes)
+    k = np.empty(n_lanes)
+    clearance = np.empty(n_lanes)
+    width = np.empty(n_lanes)
+    depth = np.empty(n_lanes)
+    mode = np.empty(n_lanes, dtype=np.int64)
+    h = np.empty(n_lanes)
+    half = np.empty(n_lanes)
+    sixth = np.empty(n_lanes)
+    cos_half = np.empty(n_lanes)
+    sin_half = np.empty(n_lanes)
+    dpsi = np.empty(n_lanes)
+    period = np.empty(n_lanes)
+    x = np.empty(n_lanes)
+    vx = np.empty(n_lanes)
+    y = np.empty(n_lanes)
+    vy = np.empty(n_lanes)
+    ax = np.empty(n_lanes)
+    ay = np.empty(n_lanes)
+    for c in range(n_lanes):
+        case = lanes[c]
+        p = params[case]
+        mass[c], damping[c], load[c], k[c], clearance[c] = p[0], p[1], p[2], p[3], p[4]
+        width[c], depth[c] = p[9], p[10]
+        mode[c] = modes[case]
+        h[c] = dt[case]
+        half[c] = 0.5 * h[c]
+        sixth[c] = h[c] / 6.0
+        cos_half[c] = math.cos(0.5 * h[c] * p[5])
+        sin_half[c] = math.sin(0.5 * h[c] * p[5])
+        dpsi[c] = 0.5 * h[c] * p[7]
+        period[c] = math.pi if mode[c] == 2 else 2.0 * math.pi
+        x[c], vx[c] = state0[case, 0], state0[case, 1]
+        y[c], vy[c] = state0[case, 2], state0[case, 3]
+    contact = (mass, damping, load, k, clearance)
+    defect = (width, depth, mode)
+    work = (np.empty(n_lanes), np.empty(n_lanes), np.empty(n_lanes))
+    # per frame (start / middle / end): ball directions, the ball in the defect, its dip
+    mid_cj, mid_sj = np.empty((z, n_lanes)), np.empty((z, n_lanes))
+    end_cj, end_sj = np.empty((z, n_lanes)), np.empty((z, n_lanes))
+    mid_hit, end_hit = np.empty(n_lanes, dtype=np.int64), np.empty(n_lanes, dtype=np.int64)
+    mid_dip, end_dip = np.empty(n_lanes), np.empty(n_lanes)
+    # frames (cos, sin of the cage angle; defect phase) at the step's start, middle, end
+    sc, ss, sp = np.empty(n_lanes), np.empty(n_lanes), np.empty(n_lanes)
+    mc, ms, mp = np.empty(n_lanes), np.empty(n_lanes), np.empty(n_lanes)
+    ec, es, ep = np.empty(n_lanes), np.empty(n_lanes), np.empty(n_lanes)
+    xs, vxs, ys, vys = np.empty(n_lanes), np.empty(n_lanes), np.empty(n_lanes), np.empty(n_lanes)
+    k2vx, k2vy = np.empty(n_lanes), np.empty(n_lanes)
+    k3vx, k3vy = np.empty(n_lanes), np.empty(n_lanes)
+    k4vx, k4vy = np.empty(n_lanes), np.empty(n_lanes)
+    k2x, k2y, k3x, k3y, k4x, k4y = (
+        np.empty(n_lanes),
+        np.empty(n_lanes),
+        np.empty(n_lanes),
+        np.empty(n_lanes),
+        np.empty(n_lanes),
+        np.empty(n_lanes),
+    )
+    state, stage = (x, vx, y, vy), (xs, vxs, ys, vys)
+    turn = (cos_half, sin_half, dpsi, period)
+    zero = np.zeros(n_lanes)
+    spare = (np.empty(n_lanes), np.empty(n_lanes))  # velocities a stage copies, unused
+    for c in range(n_lanes):
+        sc[c], ss[c], sp[c] = _frame(0.0, params[lanes[c]], mode[c])
+    _lanes_stage(state, zero, (zero, zero, zero, zero), stage, spare)
+    _lanes_frame(sc, ss, sp, defect, cos_off, sin_off, end_cj, end_sj, end_hit, end_dip)
+    _lanes_accel(xs, vxs, ys, vys, contact, end_cj, end_sj, end_hit, end_dip, work, ax, ay)
+    total = skip + (n_out - 1) * sub
+    step = 0
+    sample = 0
+    while True:
+        if step >= skip and (step - skip) % sub == 0:
+            for c in range(n_lanes):
+                case = lanes[c]
+                out[case, 0, sample] = x[c]
+                out[case, 1, sample] = y[c]
+                out[case, 2, sample] = ax[c]
+                out[case, 3, sample] = ay[c]
+            sample += 1
+        if step >= total:
+            break
+        if step % sub == 0:
+            for c in range(n_lanes):
+                sc[c], ss[c], sp[c] = _frame(step * h[c], params[lanes[c]], mode[c])
+        _lanes_advance((sc, ss, sp), turn, (mc, ms, mp))
+        _lanes_advance((mc, ms, mp), turn, (ec, es, ep))
+        _lanes_frame(mc, ms, mp, defect, cos_off, sin_off, mid_cj, mid_sj, mid_hit, mid_dip)
+        _lanes_frame(ec, es, ep, defect, cos_off, sin_off, end_cj, end_sj, end_hit, end_dip)
+        # Classical RK4 as in _integrate_kernel; the stage-1 slope is (v, a).
+        _lanes_stage(state, half, (vx, ax, vy, ay), stage, (k2x, k2y))
+        _lanes_accel(xs, vxs, ys, vys, contact, mid_cj, mid_sj, mid_hit, mid_dip, work, k2vx, k2vy)
+        _lanes_stage(state, half, (k2x, k2vx, k2y, k2vy), stage, (k3x, k3y))
+        _lanes_accel(xs, vxs, ys, vys, contact, mid_cj, mid_sj, mid_hit, mid_dip, work, k3vx, k3vy)
+        _lanes_stage(state, h, (k3x, k3vx, k3y, k3vy), stage, (k4x, k4y))
+        _lanes_accel(xs, vxs, ys, vys, contact, end_cj, end_sj, end_hit, end_dip, work, k4vx, k4vy)
+        for c in range(n_lanes):
+            x[c] += sixth[c] * (vx[c] + 2.0 * k2x[c] + 2.0 * k3x[c] + k4x[c])
+            vx[c] += sixth[c] * (ax[c] + 2.0 * k2vx[c] + 2.0 * k3vx[c] + k4vx[c])
+            y[c] += sixth[c] * (vy[c] + 2.0 * k2y[c] + 2.0 * k3y[c] + k4y[c])
+            vy[c] += sixth[c] * (ay[c] + 2.0 * k2vy[c] + 2.0 * k3vy[c] + k4vy[c])
+        step += 1
+        _lanes_stage(state, zero, (zero, zero, zero, zero), stage, spare)
+        _lanes_accel(xs, vxs, ys, vys, contact, end_cj, end_sj, end_hit, end_dip, work, ax, ay)
+        for c in range(n_lanes):
+            sc[c], ss[c], sp[c] = ec[c], es[c], ep[c]
+
+
 # nogil lets threads run parallel sets; numba's own parallel=True would double the
 # compile time (~20 s of CPU instead of ~9 s) for the same speed-up. Callees first: the
 # kernel must find them compiled when it is.
@@ -339,16 +557,21 @@ _JIT_OPTIONS: dict[str, dict[str, Any]] = {
     "_acceleration": {"cache": True, "inline": "always"},
     "_slope": {"cache": True, "inline": "always"},
     "_integrate_kernel": {"cache": True, "nogil": True},
+    "_lanes_advance": {"cache": True, "inline": "always"},
+    "_lanes_stage": {"cache": True, "inline": "always"},
+    "_lanes_frame": {"cache": True, "inline": "always"},
+    "_lanes_accel": {"cache": True, "inline": "always"},
+    "_lanes_kernel": {"cache": True, "nogil": True},
 }
 _JIT_LOCK = threading.Lock()
 
 
-def _compiled_kernel() -> Callable[..., None]:
-    """The numba kernel, compiled (or loaded from numba's cache) on first use.
+def _compiled_kernel() -> tuple[Callable[..., None], Callable[..., None]]:
+    """The numba kernels (one set at a time, lanes in lockstep), compiled on first use.
 
     numba is imported here, not at module import: it costs ~65 MiB of memory, which a
     process that never simulates (one that reads signature libraries from a store)
-    need not pay.
+    need not pay. Compiled or loaded from numba's cache.
     """
     with _JIT_LOCK:
         module = globals()
@@ -357,8 +580,41 @@ def _compiled_kernel() -> Callable[..., None]:
 
             for name, options in _JIT_OPTIONS.items():
                 module[name] = numba.njit(**options)(module[name])
-        kernel: Callable[..., None] = module["_integrate_kernel"]
-        return kernel
+        return module["_integrate_kernel"], module["_lanes_kernel"]
+
+
+# Sets that share the ball and step counts advance as lanes from this many on: fewer
+# lanes do not pay for the per-step work of the lane loops.
+MIN_LANES = 8
+
+
+def _work_items(
+    n_balls: np.ndarray, n_sub: np.ndarray, n_skip: np.ndarray, workers: int
+) -> list[tuple[bool, np.ndarray]]:
+    """Shares of the sets for the threads: (as lanes?, set indices) per share.
+
+    Sets of one (ball count, steps per sample, skipped steps) group advance in lockstep,
+    a contiguous block of at least ``MIN_LANES`` of them per thread; the sets left over
+    run one at a time, interleaved over the threads (which balances sets of different
+    cost: speeds).
+    """
+    groups: dict[tuple[int, int, int], list[int]] = {}
+    for i, key in enumerate(zip(n_balls.tolist(), n_sub.tolist(), n_skip.tolist(), strict=True)):
+        groups.setdefault(key, []).append(i)
+    items: list[tuple[bool, np.ndarray]] = []
+    single: list[int] = []
+    for members in groups.values():
+        if len(members) < MIN_LANES:
+            single.extend(members)
+            continue
+        n_blocks = max(1, min(workers, len(members) // MIN_LANES))
+        for block in np.array_split(np.asarray(members, dtype=np.int64), n_blocks):
+            items.append((True, block))
+    if single:
+        ordered = np.asarray(sorted(single), dtype=np.int64)
+        for i in range(min(workers, ordered.size)):
+            items.append((False, ordered[i::workers]))
+    return items
 
 
 def integrate_batch(
@@ -430,15 +686,19 @@ def integrate_batch(
     n_balls = np.array([p.n_balls for p in params], dtype=np.int64)
     out = np.empty((n, 4, int(n_samples)))
     workers = min(n, os.cpu_count() or 1) if n_threads is None else min(n, n_threads)
-    # Interleaved shares balance sets of different cost (speeds) across threads.
-    shares = [np.arange(i, n, workers, dtype=np.int64) for i in range(workers)]
     args = (rows, modes, n_balls, state0, dt, n_sub, n_skip, out)
-    kernel = _compiled_kernel()
-    if workers == 1:
-        kernel(shares[0], *args)
+    one_set, lanes = _compiled_kernel()
+    items = _work_items(n_balls, n_sub, n_skip, workers)
+    if workers == 1 or len(items) == 1:
+        for as_lanes, share in items:
+            (lanes if as_lanes else one_set)(share, *args)
     else:
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            for future in [pool.submit(kernel, share, *args) for share in shares]:
+            futures = [
+                pool.submit(lanes if as_lanes else one_set, share, *args)
+                for as_lanes, share in items
+            ]
+            for future in futures:
                 future.result()
     if not np.all(np.isfinite(out)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(out), axis=(1, 2)))[0])

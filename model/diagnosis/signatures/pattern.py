@@ -56,36 +56,67 @@ def pattern(
     The squared envelope ``|analytic(high-passed excitation)|^2`` is projected on
     ``exp(-2 pi i f t)`` at k f_fault and k f_fault +/- f_mod under a Hann window,
     which is the squared envelope spectrum read exactly at the kinematic lines
-    (the simulator does not slip).
+    (the simulator does not slip). One excitation: :func:`patterns` with one row.
     """
-    filtered = ssig.sosfiltfilt(_highpass_sos(float(highpass_hz), float(fs_hz)), excitation)
-    n_fast = sfft.next_fast_len(filtered.size)
-    envelope = np.abs(ssig.hilbert(filtered, N=n_fast)[: filtered.size]) ** 2
+    return patterns(
+        np.asarray(excitation, dtype=float)[np.newaxis, :],
+        fs_hz=fs_hz,
+        fault_hz=fault_hz,
+        modulation_hz=modulation_hz,
+        highpass_hz=highpass_hz,
+    )[0]
+
+
+def patterns(
+    excitations: np.ndarray,
+    *,
+    fs_hz: float,
+    fault_hz: float,
+    modulation_hz: float,
+    highpass_hz: float,
+) -> list[tuple[tuple[float, ...], tuple[float, ...]]]:
+    """:func:`pattern` of every row of ``excitations`` (shape ``(m, n)``), in one pass.
+
+    The rows share the rate, the lines and the high-pass (a library's sizes of one
+    hypothesis and load do), so the filter, the analytic signal and the decimation run
+    along the last axis of the stack, and the projection basis is computed once. Each
+    row's numbers are those of a call on that row alone: the same filters and
+    transforms, and the same summation order of the projections.
+    """
+    filtered = ssig.sosfiltfilt(
+        _highpass_sos(float(highpass_hz), float(fs_hz)), excitations, axis=-1
+    )
+    n_time = filtered.shape[-1]
+    n_fast = sfft.next_fast_len(n_time)
+    envelope = np.abs(ssig.hilbert(filtered, N=n_fast, axis=-1)[:, :n_time]) ** 2
+    del filtered
     # The lines of interest lie below (N + 1) f_fault + f_mod: decimate (zero-phase
     # FIR, flat in that range) before the direct projections, which cost O(n) each.
     top_hz = (N_HARMONICS + 1) * fault_hz + modulation_hz
     q = max(1, int(fs_hz / (8.0 * top_hz)))
     if q > 1:
-        envelope = ssig.decimate(envelope, q, ftype="fir", zero_phase=True)
-    envelope = envelope - envelope.mean()
-    n = envelope.size
+        envelope = ssig.decimate(envelope, q, ftype="fir", axis=-1, zero_phase=True)
+    envelope = envelope - envelope.mean(axis=-1, keepdims=True)
+    n = envelope.shape[-1]
     t = np.arange(n) * (q / fs_hz)
     weighted = envelope * np.hanning(n)
     k = np.arange(1, N_HARMONICS + 1)
-
-    def amp(freqs: np.ndarray) -> np.ndarray:
+    # cos and sin of 2 pi f t at the carriers and both sidebands, rows of each block
+    lines = k * fault_hz
+    freqs = np.concatenate([lines, lines - modulation_hz, lines + modulation_hz])
+    phase = 2.0 * np.pi * np.outer(freqs, t)
+    cos, sin = np.cos(phase), np.sin(phase)
+    out = []
+    for row in weighted:
         # Elementwise products, not a BLAS matrix-vector call: this is tiny, and a
         # threaded BLAS on a busy machine costs more than the arithmetic.
-        phase = 2.0 * np.pi * np.outer(freqs, t)
-        return np.hypot(
-            (np.cos(phase) * weighted).sum(axis=1), (np.sin(phase) * weighted).sum(axis=1)
-        )
-
-    carriers = amp(k * fault_hz)
-    sides = 0.5 * (amp(k * fault_hz - modulation_hz) + amp(k * fault_hz + modulation_hz))
-    norm = float(carriers.max())
-    if not math.isfinite(norm) or norm <= 0.0:
-        raise SimulationError("the simulated defect produced no impacts (flat envelope)")
-    rel_h = np.maximum(carriers / norm, REL_FLOOR)
-    rel_s = np.maximum(sides / norm, REL_FLOOR)
-    return tuple(float(v) for v in rel_h), tuple(float(v) for v in rel_s)
+        amp = np.hypot((cos * row).sum(axis=1), (sin * row).sum(axis=1))
+        carriers = amp[:N_HARMONICS]
+        sides = 0.5 * (amp[N_HARMONICS : 2 * N_HARMONICS] + amp[2 * N_HARMONICS :])
+        norm = float(carriers.max())
+        if not math.isfinite(norm) or norm <= 0.0:
+            raise SimulationError("the simulated defect produced no impacts (flat envelope)")
+        rel_h = np.maximum(carriers / norm, REL_FLOOR)
+        rel_s = np.maximum(sides / norm, REL_FLOOR)
+        out.append((tuple(float(v) for v in rel_h), tuple(float(v) for v in rel_s)))
+    return out

@@ -2,7 +2,8 @@
 
 Per load, the healthy bearing and every (hypothesis, size) are simulated in batched
 ``model.bearing.simulate_batch`` calls for a fixed number of shaft turns, and each
-defective run minus the healthy one is reduced to its pattern (``pattern``).
+defective run minus the healthy one is reduced to its pattern (``patterns``, all
+sizes of one load and hypothesis in one pass).
 """
 
 from __future__ import annotations
@@ -23,10 +24,10 @@ from model.bearing.simulate import (
     simulate_batch,
 )
 from model.diagnosis.signatures.library import DEFECT_DEPTH_M, HYPOTHESES, Signature
-from model.diagnosis.signatures.pattern import highpass_hz, pattern
+from model.diagnosis.signatures.pattern import highpass_hz, patterns
 
 # Largest simulator output held at once (cases x 4 rows x samples, float64), bytes.
-SIM_CHUNK_BYTES = 32 * 2**20
+SIM_CHUNK_BYTES = 64 * 2**20
 
 # Simulated record: revolutions kept for the pattern, after the start-up transient.
 # Six revolutions separate lines f_r apart by six bins (Hann main lobe: 2 bins);
@@ -62,18 +63,29 @@ def simulate_signatures(
     fs_hz, _, duration_s = _record_length(shaft_speed_hz)
     responses = _simulate_cases(geometry, shaft_speed_hz, plan, duration_s=duration_s, fs_hz=fs_hz)
     healthy = {load: responses[i] for i, (load, hyp, _) in enumerate(plan) if hyp is None}
-    out: list[Signature] = []
-    for (load, hyp, size), response in zip(plan, responses, strict=True):
-        if hyp is None:
-            continue
+    # The sizes of one (load, hypothesis) share the lines and the high-pass: one pass.
+    groups: dict[tuple[float, str], list[int]] = {}
+    for i, (load, hyp, _) in enumerate(plan):
+        if hyp is not None:
+            groups.setdefault((load, hyp), []).append(i)
+    reduced: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = {}
+    for (load, hyp), members in groups.items():
         fault_order, mod_order = orders[hyp]
-        harmonics, sidebands = pattern(
-            response.accel - healthy[load].accel,
+        base = healthy[load]
+        rows = patterns(
+            np.stack([responses[i].accel - base.accel for i in members]),
             fs_hz=fs_hz,
             fault_hz=fault_order * shaft_speed_hz,
             modulation_hz=mod_order * shaft_speed_hz,
-            highpass_hz=highpass_hz(healthy[load].natural_hz, fs_hz, fault_order * shaft_speed_hz),
+            highpass_hz=highpass_hz(base.natural_hz, fs_hz, fault_order * shaft_speed_hz),
         )
+        reduced.update(zip(members, rows, strict=True))
+    out: list[Signature] = []
+    for i, (load, hyp, size) in enumerate(plan):
+        if hyp is None:
+            continue
+        fault_order, mod_order = orders[hyp]
+        harmonics, sidebands = reduced[i]
         length_m = size * 1e-3
         out.append(
             Signature(

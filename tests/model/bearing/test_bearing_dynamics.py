@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ from model.bearing import (
     simulate_response,
     static_load_distribution,
 )
+from model.bearing.dynamics import MIN_LANES
 from model.bearing.simulate import SimulationCase
 from model.errors import ParameterError
 from model.signal import amplitude_spectrum
@@ -139,6 +141,28 @@ def test_runs_are_bit_reproducible_and_batch_independent(
     serial = simulate_batch(paper_bearing, cases, duration_s=0.3, n_threads=1)
     for threaded, single in zip(batch, serial, strict=True):
         assert np.array_equal(threaded.displacement_x, single.displacement_x)
+
+
+def test_sets_run_as_lanes_give_the_one_set_kernels_bits(
+    paper_bearing: BearingGeometry, paper_case
+) -> None:  # type: ignore[no-untyped-def]
+    # A batch of MIN_LANES or more sets of one ball and step count advances in lockstep
+    # (the lane kernel); each set alone runs the one-set kernel. Every defect kind,
+    # positions that put a ball in the defect at once, and two loads.
+    cases = [paper_case(None)]
+    for race in ("outer", "inner", "ball"):
+        for length, position in ((0.3e-3, 0.0), (1e-3, 40.0), (2e-3, 200.0)):
+            cases.append(paper_case(race, length, position))
+    cases.append(replace(paper_case("inner", 0.5e-3), load_n=400.0))
+    assert len(cases) >= MIN_LANES
+    batch = simulate_batch(paper_bearing, cases, duration_s=0.1, n_threads=1)
+    for case, result in zip(cases, batch, strict=True):
+        alone = simulate_response(paper_bearing, case, duration_s=0.1)
+        assert np.array_equal(result.acceleration_x, alone.acceleration_x)
+        assert np.array_equal(result.displacement_y, alone.displacement_y)
+    threaded = simulate_batch(paper_bearing, cases, duration_s=0.1, n_threads=2)
+    for one, two in zip(batch, threaded, strict=True):
+        assert np.array_equal(one.acceleration_y, two.acceleration_y)
 
 
 def test_batch_may_mix_speeds(paper_bearing: BearingGeometry) -> None:
