@@ -9,7 +9,9 @@ sizes of one load and hypothesis in one pass).
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,18 +70,25 @@ def simulate_signatures(
     for i, (load, hyp, _) in enumerate(plan):
         if hyp is not None:
             groups.setdefault((load, hyp), []).append(i)
-    reduced: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = {}
-    for (load, hyp), members in groups.items():
+
+    def reduce(key: tuple[float, str]) -> list[tuple[tuple[float, ...], tuple[float, ...]]]:
+        load, hyp = key
         fault_order, mod_order = orders[hyp]
         base = healthy[load]
-        rows = patterns(
-            np.stack([responses[i].accel - base.accel for i in members]),
+        return patterns(
+            np.stack([responses[i].accel - base.accel for i in groups[key]]),
             fs_hz=fs_hz,
             fault_hz=fault_order * shaft_speed_hz,
             modulation_hz=mod_order * shaft_speed_hz,
             highpass_hz=highpass_hz(base.natural_hz, fs_hz, fault_order * shaft_speed_hz),
         )
-        reduced.update(zip(members, rows, strict=True))
+
+    # The filters and transforms release the GIL: the groups share the cores.
+    with ThreadPoolExecutor(max_workers=min(len(groups), os.cpu_count() or 1)) as pool:
+        rows = dict(zip(groups, pool.map(reduce, groups), strict=True))
+    reduced = {
+        i: row for key, members in groups.items() for i, row in zip(members, rows[key], strict=True)
+    }
     out: list[Signature] = []
     for i, (load, hyp, size) in enumerate(plan):
         if hyp is None:
