@@ -21,13 +21,31 @@ def run_in_process(tasks: Sequence[RecordTask]) -> Iterator[RecordResult]:
         yield run_task(task)
 
 
+def bearings_interleaved(tasks: Sequence[RecordTask]) -> list[RecordTask]:
+    """The tasks in submission order: one record of each bearing in turn.
+
+    The first record of a bearing builds its signature library, and a worker that
+    needs a library another is building waits for it. Taking the bearings in turn
+    starts the workers on different libraries instead of one waiting for the other's;
+    results are put back in manifest order by their index.
+    """
+    by_bearing: dict[str, list[RecordTask]] = {}
+    for task in tasks:
+        by_bearing.setdefault(task.spec.geometry.name, []).append(task)
+    queues = list(by_bearing.values())
+    out: list[RecordTask] = []
+    for turn in range(max((len(q) for q in queues), default=0)):
+        out.extend(q[turn] for q in queues if turn < len(q))
+    return out
+
+
 def run_in_pool(tasks: Sequence[RecordTask], *, workers: int) -> Iterator[RecordResult]:
     """``workers`` local processes (``concurrent.futures.ProcessPoolExecutor``)."""
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     # Each worker reads its record from disk: only the small task is pickled.
     with ProcessPoolExecutor(max_workers=min(workers, max(len(tasks), 1))) as pool:
-        futures = {pool.submit(run_task, task): task for task in tasks}
+        futures = {pool.submit(run_task, task): task for task in bearings_interleaved(tasks)}
         for future in as_completed(futures):
             try:
                 yield future.result()

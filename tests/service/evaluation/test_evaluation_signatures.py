@@ -99,3 +99,18 @@ def test_signature_dir_keeps_the_library_for_the_next_run(
     assert signature_cache_info()["store_hits"] == 1
     assert node.stat().st_mtime_ns == written
     assert [r.to_dict() for r in second.records] == [r.to_dict() for r in first.records]
+
+
+def test_pool_takes_the_bearings_in_turn(synthetic_dir: Path) -> None:
+    from dataclasses import replace
+
+    from model.bearing import get_bearing
+    from service.evaluation.executors import bearings_interleaved
+
+    spec = read_dataset(synthetic_dir).records[0]
+    other = replace(spec, geometry=get_bearing("6203-2RS JEM SKF"))
+    specs = [spec, spec, spec, other, other]
+    tasks = [RecordTask(index=i, spec=s) for i, s in enumerate(specs)]
+    order = [t.index for t in bearings_interleaved(tasks)]
+    # the first record of each bearing first, so two workers build two libraries at once
+    assert order == [0, 3, 1, 4, 2]
