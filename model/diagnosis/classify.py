@@ -25,6 +25,7 @@ Randall R.B., Antoni J., "Rolling element bearing diagnostics - A tutorial", MSS
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from enum import Enum
@@ -201,7 +202,8 @@ def diagnose(
     # Only the whitened record: the raw one's discrete machine lines beat with each
     # other into envelope lines. Strictly periodic impacts, discrete lines too, are
     # flattened with them: a known limit (README).
-    whitened = map(whitened_spectrum, prepended(raw, raws))
+    # Each block's raw spectrum is needed no more once whitened: in place.
+    whitened = map(functools.partial(whitened_spectrum, overwrite=True), prepended(raw, raws))
     del raw  # freed once the scan has moved past the first block
     scan = scan_spectrum(
         whitened, families=specs, shaft_speed_hz=fr, slip_tolerance=tol, duration_s=x.n_samples / fs

@@ -16,10 +16,16 @@ from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.fft as sfft
 
 from model._validate import in_range, positive, signal_1d
 from model.errors import ParameterError
-from model.signal._filterbank import RecordSpectrum, band_envelopes, record_spectrum
+from model.signal._filterbank import (
+    RecordSpectrum,
+    band_powers,
+    record_spectrum,
+    record_spectrum_of_buffer,
+)
 from model.signal.envelope import AveragedSES, ses_of_power
 from model.signal.evidence import (
     _FLOOR_BINS,
@@ -206,19 +212,18 @@ def scan_spectrum(
 
     def add_block(block: RecordSpectrum) -> None:
         """Each band's kurtosis and SES of one block, pooled with the earlier ones'."""
-        envelopes = band_envelopes(
+        powers = band_powers(
             block,
             [(lo, hi) for _lv, lo, hi in bands],
             max_cyclic_hz=[r + floor_hz for r in reach_of],
         )
         first = not pooled
-        for i, env in enumerate(envelopes):
-            sq = env.power()
-            kurt[i] += kurtosis_of_power(sq)
+        for i, band in enumerate(powers):
+            kurt[i] += kurtosis_of_power(band.power)
             ses = ses_of_power(
-                sq,
-                fs_hz=env.fs_hz,
-                band_hz=env.band_hz,
+                band.power,
+                fs_hz=band.fs_hz,
+                band_hz=band.band_hz,
                 segment_s=seg_s,
                 max_frequency_hz=reach_of[i] + floor_hz,
             )
@@ -226,7 +231,7 @@ def scan_spectrum(
                 pooled.append(ses)
             else:
                 pooled[i] = _pool(pooled[i], ses)
-            del env, sq  # the envelope batch is freed before the next is made
+            del band  # freed before the next band's is handed out
 
     n_blocks = 0
     for block in blocks:
@@ -306,8 +311,8 @@ def record_blocks(
     still averages. Returns the number of blocks and an iterator over their
     spectra (``record_spectrum``); a remainder shorter than the number of
     blocks is dropped (a block source's is still read, to be checked). Only
-    one block is converted to float64 at a time, and a ``BlockSource`` is read
-    a block at a time.
+    one block is converted to float64 at a time, straight into its FFT buffer,
+    and a ``BlockSource`` is read a block at a time.
     """
     source = (
         samples
@@ -320,9 +325,18 @@ def record_blocks(
     n_blocks = max(min(int(np.ceil(n / max_samples)), n // min_length), 1)
     length = n // n_blocks
 
+    n_fft = sfft.next_fast_len(length, real=True)
+
+    def read(b: int) -> np.ndarray:
+        """Block ``b`` in a new FFT buffer of its own (no float64 copy beside it)."""
+        buf = np.empty(n_fft)
+        source.block(b * length, (b + 1) * length, out=buf[:length])
+        return buf
+
     def spectra() -> Iterator[RecordSpectrum]:
         for b in range(n_blocks):
-            yield record_spectrum(source.block(b * length, (b + 1) * length), fs_hz)
+            # no name here holds the buffer or the spectrum while the caller uses it
+            yield record_spectrum_of_buffer(read(b), length, fs_hz)
         source.check_rest()
 
     return n_blocks, spectra()

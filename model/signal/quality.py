@@ -150,25 +150,36 @@ class QualityMonitor:
         self._rails: list[np.ndarray] = []  # each block's samples nearest its extremes
 
     def __call__(self, block: np.ndarray) -> None:
+        """Add one block's checks to the record's.
+
+        The deviations, magnitudes and the partition for the rails are computed in
+        one scratch array of the block's length, each in turn, so that a long block
+        costs one extra copy of itself, not one per check (the same numbers).
+        """
         x = np.asarray(block, dtype=np.float64)
         if x.size == 0:
             return
         self.n += x.size
         mean = float(np.mean(x))
         self._sum += mean * x.size
-        self._sumsq += float(np.sum((x - mean) ** 2)) + mean * mean * x.size
+        scratch = np.subtract(x, mean)
+        self._sumsq += float(np.sum(np.square(scratch, out=scratch))) + mean * mean * x.size
         self._max = max(self._max, float(x.max()))
         self._min = min(self._min, float(x.min()))
-        ax = np.abs(x)
+        ax = np.abs(x, out=scratch)
         self._abs_max = max(self._abs_max, float(ax.max()))
-        nz = ax[ax > 0]
-        if nz.size:
-            self._abs_min_nonzero = min(self._abs_min_nonzero, float(nz.min()))
+        # the smallest nonzero magnitude (inf when every sample is zero)
+        nonzero = np.greater(ax, 0.0)
+        smallest = float(np.min(ax, where=nonzero, initial=np.inf))
+        self._abs_min_nonzero = min(self._abs_min_nonzero, smallest)
+        del ax, nonzero
         self._longest_run = max(self._longest_run, _longest_run(x))
-        self._spikes += _count_spikes(x)
+        self._spikes += _count_spikes(x, scratch=scratch)
         # keep the top and bottom of each block: enough to count rail hits later
         k = min(x.size, max(int(CLIPPED_SHARE * x.size) * 4 + 8, 64))
-        part = np.partition(x, (k - 1, x.size - k))
+        part = scratch
+        part[...] = x
+        part.partition((k - 1, x.size - k))
         self._rails.append(np.concatenate([part[:k], part[x.size - k :]]))
 
     def result(self) -> RecordQuality:
@@ -210,17 +221,38 @@ class QualityMonitor:
         return q
 
 
+# Samples compared per pass in ``_longest_run``: bounds its index arrays.
+_RUN_CHUNK = 2**16
+
+
 def _longest_run(x: np.ndarray) -> int:
-    """Length of the longest run of identical consecutive samples."""
-    if x.size < 2:
-        return int(x.size)
-    change = np.flatnonzero(np.diff(x) != 0)
-    edges = np.concatenate(([-1], change, [x.size - 1]))
-    return int(np.max(np.diff(edges)))
+    """Length of the longest run of identical consecutive samples.
+
+    The changes are found a chunk at a time (``x[i + 1] != x[i]``, which for finite
+    samples is ``diff != 0``), so the index arrays stay small for a long block.
+    """
+    n = x.size
+    if n < 2:
+        return int(n)
+    longest = 0
+    last = -1  # index of the last sample before a change (-1: the start)
+    for lo in range(0, n - 1, _RUN_CHUNK):
+        hi = min(lo + _RUN_CHUNK, n - 1)
+        change = np.flatnonzero(x[lo + 1 : hi + 1] != x[lo:hi])
+        if change.size:
+            change += lo
+            longest = max(longest, int(change[0]) - last)
+            if change.size > 1:
+                longest = max(longest, int(np.max(np.diff(change))))
+            last = int(change[-1])
+    return max(longest, n - 1 - last)
 
 
-def _count_spikes(x: np.ndarray) -> int:
-    """Isolated one-sample outliers beyond ``SPIKE_SIGMAS`` robust deviations."""
+def _count_spikes(x: np.ndarray, *, scratch: np.ndarray | None = None) -> int:
+    """Isolated one-sample outliers beyond ``SPIKE_SIGMAS`` robust deviations.
+
+    ``scratch``, an array of ``x``'s shape, takes the deviations (none is allocated).
+    """
     if x.size < 5:
         return 0
     # the robust level and scale from a regular subsample of about 16k samples:
@@ -230,7 +262,8 @@ def _count_spikes(x: np.ndarray) -> int:
     sigma = 1.4826 * float(np.median(np.abs(sub - med)))
     if sigma <= 0:
         return 0
-    d = np.abs(x - med)
+    d = np.subtract(x, med, out=scratch)
+    np.abs(d, out=d)
     cand = np.flatnonzero(d[1:-1] > SPIKE_SIGMAS * sigma) + 1
     if cand.size == 0:
         return 0

@@ -14,7 +14,7 @@ from typing import Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
-from model._validate import real_1d, signal_1d
+from model._validate import _finite_1d, real_1d, signal_1d
 from model.errors import ParameterError
 
 T = TypeVar("T")
@@ -63,22 +63,42 @@ class RecordSource:
         self._head_wanted = 0
         self._head: np.ndarray | None = None
 
-    def block(self, start: int, stop: int) -> np.ndarray:
-        """Samples ``start:stop`` as a finite 1-D float64 array."""
+    def block(self, start: int, stop: int, *, out: np.ndarray | None = None) -> np.ndarray:
+        """Samples ``start:stop`` as a finite 1-D float64 array.
+
+        With ``out`` (float64, shape ``(stop - start,)``) the samples are written there
+        and ``out`` is returned: a caller that needs them in a buffer of its own (an FFT's,
+        say) then holds no second float64 copy of the block.
+        """
         if not 0 <= start < stop <= self.n_samples:
             raise ParameterError(f"{self.name}: block {start}:{stop} outside 0:{self.n_samples}")
+        if out is not None and (out.dtype != np.float64 or out.shape != (stop - start,)):
+            raise ParameterError(
+                f"{self.name}: out must be float64 of shape ({stop - start},), "
+                f"got {out.dtype} {out.shape}"
+            )
         if self._array is not None:
-            block = np.asarray(self._array[start:stop], dtype=np.float64)
+            view = self._array[start:stop]
+            if out is None:
+                block = np.asarray(view, dtype=np.float64)
+            else:
+                np.copyto(out, view, casting="unsafe")
+                block = out
             for observe in self.observers:
                 observe(block)
             return block
         assert self._source is not None
-        out = signal_1d(self.name, self._source.read(start, stop), min_length=1)
-        if out.size != stop - start:
+        read = _checked_read(self.name, self._source.read(start, stop))
+        if read.size != stop - start:
             raise ParameterError(
-                f"{self.name}: block {start}:{stop} read {out.size} samples, "
+                f"{self.name}: block {start}:{stop} read {read.size} samples, "
                 f"expected {stop - start}"
             )
+        if out is None:
+            out = np.asarray(read, dtype=np.float64)
+        else:
+            np.copyto(out, read, casting="unsafe")
+        del read  # a narrower read is freed before the block is used
         if start <= self._read_to:
             self._read_to = max(self._read_to, stop)
         if start == 0 and self._head_wanted and self._head is None:
@@ -107,6 +127,15 @@ class RecordSource:
         """Read and check the samples no block has covered (a block source's tail)."""
         if self._source is not None and self._read_to < self.n_samples:
             self.block(self._read_to, self.n_samples)
+
+
+def _checked_read(name: str, samples: object) -> np.ndarray:
+    """A block source's samples as a finite 1-D real array, in their own dtype when it
+    converts to float64 exactly (float16, float32, float64), else as float64."""
+    arr = np.asarray(samples)
+    if arr.dtype.kind == "f" and arr.dtype.itemsize <= 8:
+        return _finite_1d(name, arr, 1)
+    return signal_1d(name, arr, min_length=1)
 
 
 def prepended(first: T, rest: Iterator[T]) -> Iterator[T]:

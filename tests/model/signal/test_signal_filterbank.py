@@ -6,9 +6,13 @@ import numpy as np
 import scipy.fft as sfft
 
 from model.signal._filterbank import (
+    _TAPER_FRACTION,
+    _tapered,
     band_envelope,
     band_envelopes,
+    band_powers,
     record_spectrum,
+    record_spectrum_of_buffer,
     whitened_spectrum,
 )
 from model.signal.kurtogram import tree_bands
@@ -71,3 +75,50 @@ def test_whitened_spectrum_floors_bins_far_below_the_median(
     np.testing.assert_allclose(white.bins[1:], expected[1:], rtol=1e-12, atol=0)
     # Held down by the floor instead of raised to sqrt(N) like the others.
     assert np.all(np.abs(white.bins[100:110]) < 1e-2 * np.sqrt(raw.n_fft))
+
+
+def test_band_powers_are_the_batched_envelopes_squared(rng: np.random.Generator) -> None:
+    spec = record_spectrum(rng.standard_normal(24_011), FS)
+    bands = [(lo, hi) for _lv, lo, hi in tree_bands(FS, min_bandwidth_hz=400.0)]
+    envelopes = list(band_envelopes(spec, bands, max_cyclic_hz=300.0))
+    powers = list(band_powers(spec, bands, max_cyclic_hz=300.0))
+    assert len(powers) == len(envelopes)
+    for env, band in zip(envelopes, powers, strict=True):
+        assert (band.fs_hz, band.band_hz) == (env.fs_hz, env.band_hz)
+        np.testing.assert_array_equal(band.power, env.power())
+
+
+def test_piecewise_taper_is_bit_identical_to_a_whole_band_taper(
+    rng: np.random.Generator,
+) -> None:
+    # The raised-cosine taper as one array, the way the bands were once weighted.
+    for n in (2, 9, 10, 11, 1_001, 40_000):
+        scale = 2.0 / 48_000
+        n_taper = int(n * _TAPER_FRACTION)
+        w = np.full(n, scale)
+        if n_taper:
+            ramp = (0.5 - 0.5 * np.cos(np.pi * (np.arange(n_taper) + 0.5) / n_taper)) * scale
+            w[:n_taper], w[n - n_taper :] = ramp, ramp[::-1]
+        band = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+        band.real[::7] = -0.0
+        for start, stop in ((0, n // 2), (n // 2, n), (0, n)):
+            out = np.empty(stop - start, dtype=complex)
+            _tapered(band, start, stop, scale, out=out)
+            expected = band[start:stop] * w[start:stop]
+            np.testing.assert_array_equal(out.view(np.int64), expected.view(np.int64))
+
+
+def test_spectrum_of_a_buffer_and_in_place_whitening_change_no_number(
+    rng: np.random.Generator,
+) -> None:
+    x = rng.standard_normal(24_011)
+    spec = record_spectrum(x, FS)
+    buf = np.empty(spec.n_fft)
+    buf[: x.size] = x
+    in_buf = record_spectrum_of_buffer(buf, x.size, FS)
+    assert (in_buf.n_fft, in_buf.n_samples) == (spec.n_fft, spec.n_samples)
+    np.testing.assert_array_equal(in_buf.bins, spec.bins)
+    white = whitened_spectrum(spec)
+    in_place = whitened_spectrum(in_buf, overwrite=True)
+    assert in_place.bins is in_buf.bins
+    np.testing.assert_array_equal(in_place.bins, white.bins)

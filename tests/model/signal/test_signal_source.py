@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import tracemalloc
+
 import numpy as np
 import pytest
 from bcm_synthetic import fault_orders_of, impulse_train_record
@@ -10,6 +12,7 @@ from model.bearing import get_bearing
 from model.diagnosis import diagnose
 from model.diagnosis.classify import MAX_BLOCK_SAMPLES
 from model.errors import ParameterError
+from model.signal.bandselect import record_blocks
 from model.signal.source import BlockSource, RecordSource
 
 FS = 12_000.0
@@ -109,6 +112,20 @@ def test_a_source_that_reads_short_is_an_error() -> None:
         RecordSource("samples", Short(np.zeros(300))).block(0, 100)
 
 
+def test_a_block_is_read_into_the_callers_buffer_and_observed_there() -> None:
+    x = np.arange(100, dtype=np.float32)
+    for samples in (x, ArrayBlocks(x)):
+        source = RecordSource("samples", samples)
+        seen: list[np.ndarray] = []
+        source.observers.append(seen.append)
+        out = np.full(30, np.nan)
+        block = source.block(10, 40, out=out)
+        assert block is out and seen[0] is out
+        np.testing.assert_array_equal(out, np.arange(10, 40, dtype=np.float64))
+        with pytest.raises(ParameterError, match="out must be float64"):
+            source.block(10, 40, out=np.empty(29))
+
+
 def test_head_of_a_block_source_is_the_copy_kept_as_block_0_was_read() -> None:
     x = np.arange(1000, dtype=np.float32)
     source = RecordSource("samples", ArrayBlocks(x), min_length=16)
@@ -120,3 +137,24 @@ def test_head_of_a_block_source_is_the_copy_kept_as_block_0_was_read() -> None:
     np.testing.assert_array_equal(source.head(200), x[:200])
     assert source.head(400).size == 300  # only what was asked to be kept
     assert RecordSource("samples", x).head(5).tolist() == [0.0, 1.0, 2.0, 3.0, 4.0]
+
+
+def test_a_long_block_source_is_diagnosed_in_a_few_copies_of_one_block(rng) -> None:
+    # Each block is read straight into its FFT buffer, checked with one scratch copy,
+    # whitened in place and its envelopes squared batch by batch: the arrays a
+    # diagnosis allocates (tracemalloc sees numpy's) stay within a few float64 copies
+    # of one block, however many blocks the record has.
+    x = _long_outer_record(rng).astype(np.float32)
+    n_blocks, _ = record_blocks(
+        x, fs_hz=FS, shaft_speed_hz=RPM / 60.0, max_samples=MAX_BLOCK_SAMPLES
+    )
+    assert n_blocks >= 3
+    block_bytes = 8 * (x.size // n_blocks)
+    _diagnose(ArrayBlocks(x))  # caches (windows, ramps) filled, as in a warm worker
+    tracemalloc.start()
+    try:
+        _diagnose(ArrayBlocks(x))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 4.5 * block_bytes
