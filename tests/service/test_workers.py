@@ -265,8 +265,9 @@ _QUEUE_ENV = {
 }
 
 
-def _busy_child(server_pid: int, timeout_s: float) -> bool:
-    """Wait until a worker of the server has used 0.3 s of CPU since it was first seen."""
+def _busy_child(server_pid: int, timeout_s: float, *, min_cpu_s: float = 0.15) -> bool:
+    """Wait until a worker of the server has used ``min_cpu_s`` of CPU since it was first
+    seen."""
     start: dict[int, float] = {}
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -275,7 +276,7 @@ def _busy_child(server_pid: int, timeout_s: float) -> bool:
                 used = sum(child.cpu_times()[:2])
             except psutil.NoSuchProcess:
                 continue
-            if used - start.setdefault(child.pid, used) > 0.3:
+            if used - start.setdefault(child.pid, used) > min_cpu_s:
                 return True
         time.sleep(0.01)
     return False
@@ -287,7 +288,9 @@ def test_live_server_killed_mid_diagnosis_diagnoses_the_record_after_restart(
 ) -> None:
     with running_server(live_kind, env=_QUEUE_ENV) as server:
         key = server.create_key("acme")
-        long_samples = record_samples(7, duration_s=60.0)
+        # 60 s at 48 kHz: a diagnosis of about half a CPU second on a fast machine, so the
+        # kill lands while it runs (the blob's speed-unit hint costs a few tens of ms).
+        long_samples = record_samples(7, fs_hz=48_000.0, duration_s=60.0)
         with httpx.Client(base_url=server.url) as client:
             warm = upload_record(client, key, record_samples(0, duration_s=2.0), timeout_s=600)
             assert warm.status_code == 201 and warm.json()["diagnosis_status"] == "done"
@@ -295,7 +298,7 @@ def test_live_server_killed_mid_diagnosis_diagnoses_the_record_after_restart(
         def upload() -> Any:
             with httpx.Client(base_url=server.url) as client:
                 try:
-                    return upload_record(client, key, long_samples, timeout_s=600)
+                    return upload_record(client, key, long_samples, fs_hz=48_000.0, timeout_s=600)
                 except httpx.HTTPError as exc:
                     return exc
 
