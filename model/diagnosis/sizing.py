@@ -7,7 +7,9 @@ edge L / v later, so the measured delay (``entry_exit.measure_entry_exit``) give
 into a defect deeper than its drop strikes the exit edge half-way (Sawalhi & Randall
 2011); the record does not tell the depth, so the interval reaches ``2 v dt``. A
 delay the record cannot resolve, or no repeated pair of onsets, gives the bound
-"smaller than X" with ``X = 2 v dt_min``.
+"smaller than X" with ``X = 2 v dt_min``; a repeated pair with ``v dt < X`` raises the
+bound to ``2 v dt`` (at its interval's top) where that is more, so that the bound holds
+every length the measurement allows.
 
 References
 ----------
@@ -49,7 +51,8 @@ class SizeEstimate:
     size_mm : float or None
         Length along the rolling direction, mm; None below resolution.
     interval_mm : tuple of float or None
-        80 % interval ``(low, high)``, mm; ``(0, X)`` below resolution; None when
+        80 % interval ``(low, high)``, mm; ``(0, X)`` below resolution (``X`` or, with
+        a repeated pair below resolution, ``2 v dt`` if that is more); None when
         nothing could be measured.
     resolution_mm : float or None
         ``X``: the longest defect this record could not size, mm.
@@ -151,15 +154,26 @@ def estimate_size(
         return SizeEstimate(
             hypothesis, None, None, None, False, v, f"size not measured: {timing.note}"
         )
+    top = bound
+    pair = ""
+    if timing.detected:
+        # A repeated pair whose v dt is below what the record separates: it may be the
+        # ringing of a shorter defect, or the entry and exit of one up to 2 v dt long.
+        # The bound holds every length the measurement allows.
+        top = max(bound, _PIVOT_FACTOR * v_hi * timing.dt_interval_s[1] * 1e3)
+        pair = (
+            f"; the repeated pair is either the ringing of a shorter defect or the entry "
+            f"and exit of one up to 2 v dt = {top:.2f} mm long"
+        )
     return SizeEstimate(
         hypothesis=hypothesis,
         size_mm=None,
-        interval_mm=(0.0, bound),
+        interval_mm=(0.0, top),
         resolution_mm=bound,
         below_resolution=True,
         contact_speed_m_s=v,
-        basis=f"below resolution: smaller than {bound:.2f} mm. {timing.note}; "
+        basis=f"below resolution: smaller than {top:.2f} mm. {timing.note}; "
         f"a delay under {timing.resolution_s * 1e3:.2f} ms at v = {v:.3f} m/s is not "
         "separable here, and a length below 2 v dt_min could be either geometry's, "
-        "so no point estimate",
+        f"so no point estimate{pair}",
     )

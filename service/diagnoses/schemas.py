@@ -120,8 +120,9 @@ class DiagnosisRead(BaseModel):
     )
     size_below_resolution: bool = Field(
         default=False,
-        description='True when the size is "smaller than size_resolution_mm": size_mm null, '
-        "size_interval_mm [0, size_resolution_mm].",
+        description='True when the size is "smaller than" the interval\'s upper end: size_mm '
+        "null, size_interval_mm [0, X] with X = size_resolution_mm, or 2 v dt where a "
+        "repeated entry/exit pair shorter than the record resolves allows more.",
     )
     notes: list[str] = Field(default_factory=list, description="Remarks (fallbacks, why no call).")
     quality: QualityRead = Field(

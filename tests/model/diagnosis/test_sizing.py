@@ -103,7 +103,9 @@ def test_no_point_estimate_below_what_the_record_resolves() -> None:
             assert est.resolution_mm is not None and est.size_mm >= est.resolution_mm, est
             assert not est.below_resolution
         elif est.below_resolution:
-            assert est.interval_mm == (0.0, est.resolution_mm)
+            # X, or the longest length a repeated pair below resolution allows
+            assert est.interval_mm is not None and est.resolution_mm is not None
+            assert est.interval_mm[0] == 0.0 and est.interval_mm[1] >= est.resolution_mm
             assert est.basis.startswith("below resolution: smaller than")
 
 
@@ -167,3 +169,31 @@ def test_rejects_invalid_arguments() -> None:
     ):
         with pytest.raises(ParameterError, match=name):
             estimate_size(spec, **{**good, name: value})  # type: ignore[arg-type]
+
+
+def test_a_repeated_pair_below_resolution_bounds_the_size_by_its_own_delay() -> None:
+    from tests.model.signal.bcm_synthetic import entry_exit_record
+
+    geometry = get_bearing("6205-2RS JEM SKF")
+    fs, rate_hz, band = 51_200.0, 36.0, (4000.0, 8000.0)  # resolution 4 / B = 1 ms
+    shaft_hz = rate_hz / (fault_frequencies(geometry, shaft_speed_hz=1.0).bpfo_hz)
+    x = entry_exit_record(
+        np.random.default_rng(15), fs_hz=fs, duration_s=2.0, rate_hz=rate_hz, delay_s=1.5e-3,
+        snr_db=0.0,
+    )  # fmt: skip
+    est = estimate_size(
+        record_spectrum(x, fs),
+        hypothesis="outer",
+        band_hz=band,
+        fault_hz=rate_hz,
+        geometry=geometry,
+        shaft_speed_hz=shaft_hz,
+    )
+    # v dt lies below 2 v dt_min: no point estimate, but the bound must hold the
+    # longest defect that delay allows, 2 v dt, above the record's own resolution
+    assert est.size_mm is None and est.below_resolution, est.basis
+    assert est.interval_mm is not None and est.resolution_mm is not None
+    assert est.interval_mm[0] == 0.0
+    assert est.interval_mm[1] > est.resolution_mm
+    assert est.interval_mm[1] >= 2.0 * est.contact_speed_m_s * 1.5e-3 * 1e3
+    assert "the repeated pair" in est.basis
