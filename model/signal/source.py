@@ -78,12 +78,7 @@ class RecordSource:
                 f"got {out.dtype} {out.shape}"
             )
         if self._array is not None:
-            view = self._array[start:stop]
-            if out is None:
-                block = np.asarray(view, dtype=np.float64)
-            else:
-                np.copyto(out, view, casting="unsafe")
-                block = out
+            block = _float64_block(self._array[start:stop], out)
             for observe in self.observers:
                 observe(block)
             return block
@@ -94,10 +89,7 @@ class RecordSource:
                 f"{self.name}: block {start}:{stop} read {read.size} samples, "
                 f"expected {stop - start}"
             )
-        if out is None:
-            out = np.asarray(read, dtype=np.float64)
-        else:
-            np.copyto(out, read, casting="unsafe")
+        out = _float64_block(read, out)
         del read  # a narrower read is freed before the block is used
         if start <= self._read_to:
             self._read_to = max(self._read_to, stop)
@@ -127,6 +119,15 @@ class RecordSource:
         """Read and check the samples no block has covered (a block source's tail)."""
         if self._source is not None and self._read_to < self.n_samples:
             self.block(self._read_to, self.n_samples)
+
+
+def _float64_block(samples: np.ndarray, out: np.ndarray | None) -> np.ndarray:
+    """``samples`` as float64: in ``out`` when given (and ``out`` returned), else a new
+    array (or ``samples`` itself when already float64)."""
+    if out is None:
+        return np.asarray(samples, dtype=np.float64)
+    np.copyto(out, samples, casting="unsafe")
+    return out
 
 
 def _checked_read(name: str, samples: object) -> np.ndarray:

@@ -43,30 +43,6 @@ def _highpass_sos(cut_hz: float, fs_hz: float) -> np.ndarray:
     return np.asarray(ssig.butter(HIGHPASS_ORDER, cut_hz, btype="highpass", fs=fs_hz, output="sos"))
 
 
-def pattern(
-    excitation: np.ndarray,
-    *,
-    fs_hz: float,
-    fault_hz: float,
-    modulation_hz: float,
-    highpass_hz: float,
-) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """Harmonic and sideband amplitudes of the squared envelope of the impacts.
-
-    The squared envelope ``|analytic(high-passed excitation)|^2`` is projected on
-    ``exp(-2 pi i f t)`` at k f_fault and k f_fault +/- f_mod under a Hann window,
-    which is the squared envelope spectrum read exactly at the kinematic lines
-    (the simulator does not slip). One excitation: :func:`patterns` with one row.
-    """
-    return patterns(
-        np.asarray(excitation, dtype=float)[np.newaxis, :],
-        fs_hz=fs_hz,
-        fault_hz=fault_hz,
-        modulation_hz=modulation_hz,
-        highpass_hz=highpass_hz,
-    )[0]
-
-
 def patterns(
     excitations: np.ndarray,
     *,
@@ -75,12 +51,17 @@ def patterns(
     modulation_hz: float,
     highpass_hz: float,
 ) -> list[tuple[tuple[float, ...], tuple[float, ...]]]:
-    """:func:`pattern` of every row of ``excitations`` (shape ``(m, n)``), in one pass.
+    """Harmonic and sideband amplitudes of the squared envelope of the impacts, per row.
+
+    The squared envelope ``|analytic(high-passed excitation)|^2`` of each row of
+    ``excitations`` (shape ``(m, n)``) is projected on ``exp(-2 pi i f t)`` at k f_fault
+    and k f_fault +/- f_mod under a Hann window, which is the squared envelope spectrum
+    read exactly at the kinematic lines (the simulator does not slip).
 
     The rows share the rate, the lines and the high-pass (a library's sizes of one
     hypothesis and load do), so the filter, the analytic signal and the decimation run
     along the last axis of the stack, and the projection basis is computed once. Each
-    row's numbers are those of a call on that row alone: the same filters and
+    row's numbers are those of a stack of that row alone: the same filters and
     transforms, and the same summation order of the projections.
     """
     filtered = ssig.sosfiltfilt(

@@ -28,7 +28,10 @@ from model.bearing.simulate import (
 from model.diagnosis.signatures.library import DEFECT_DEPTH_M, HYPOTHESES, Signature
 from model.diagnosis.signatures.pattern import highpass_hz, patterns
 
-# Largest simulator output held at once (cases x 4 rows x samples, float64), bytes.
+# Largest simulator output held at once (cases x 4 rows x samples, float64), bytes:
+# at usual speeds a whole library (102 runs of 8 turns, some 35 MB) in one call, so
+# that each thread advances half of it as lanes (the lane kernel's per-step work
+# costs more per lane in smaller blocks).
 SIM_CHUNK_BYTES = 64 * 2**20
 
 # Simulated record: revolutions kept for the pattern, after the start-up transient.
