@@ -5,11 +5,12 @@ length L at the contact speed v unloads at the entry edge and is reloaded at the
 edge L / v later, so the measured delay (``entry_exit.measure_entry_exit``) gives
 ``L = v dt``, with v from the measured fault rate (slip included). A ball that pivots
 into a defect deeper than its drop strikes the exit edge half-way (Sawalhi & Randall
-2011); the record does not tell the depth, so the interval reaches ``2 v dt``. A
-delay the record cannot resolve, or no repeated pair of onsets, gives the bound
-"smaller than X" with ``X = 2 v dt_min``; a repeated pair with ``v dt < X`` raises the
-bound to ``2 v dt`` (at its interval's top) where that is more, so that the bound holds
-every length the measurement allows.
+2011); the record does not tell the depth, so the interval reaches ``2 v dt``. Without
+a resolved, repeated pair of onsets there is no point estimate: the record cannot
+separate delays below ``dt_min`` (``X = 2 v dt_min``), and a long defect whose entry
+unloads the ball too gradually to ring the band (so the simulator's 2-8 mm defects)
+shows its exit alone, so the bound is "smaller than" ``2 v dt_max``, the longest delay
+searched (or X, where that is more): it holds every length the measurement allows.
 
 References
 ----------
@@ -51,13 +52,13 @@ class SizeEstimate:
     size_mm : float or None
         Length along the rolling direction, mm; None below resolution.
     interval_mm : tuple of float or None
-        80 % interval ``(low, high)``, mm; ``(0, X)`` below resolution (``X`` or, with
-        a repeated pair below resolution, ``2 v dt`` if that is more); None when
-        nothing could be measured.
+        80 % interval ``(low, high)``, mm; ``(0, top)`` below resolution, ``top`` the
+        most of ``X`` and ``2 v dt_max`` (and ``2 v dt`` of a repeated pair below
+        resolution); None when nothing could be measured.
     resolution_mm : float or None
-        ``X``: the longest defect this record could not size, mm.
+        ``X = 2 v dt_min``: below it the record cannot separate an entry from an exit, mm.
     below_resolution : bool
-        True when the size is reported as "smaller than X".
+        True when there is no point estimate, only the bound "smaller than ``top``".
     contact_speed_m_s : float
         ``v`` used, m/s.
     basis : str
@@ -154,16 +155,20 @@ def estimate_size(
         return SizeEstimate(
             hypothesis, None, None, None, False, v, f"size not measured: {timing.note}"
         )
-    top = bound
+    # No resolved pair. One onset (or a pair closer than the record separates) is what a
+    # defect shorter than X shows, but also what a long one shows whose entry unloads the
+    # ball too gradually to ring the band (the Hertzian simulator's 2-8 mm defects): the
+    # record bounds the length only by the longest delay searched.
+    longest = _PIVOT_FACTOR * v_hi * timing.max_delay_s * 1e3
+    top = max(bound, longest)
     pair = ""
     if timing.detected:
         # A repeated pair whose v dt is below what the record separates: it may be the
         # ringing of a shorter defect, or the entry and exit of one up to 2 v dt long.
-        # The bound holds every length the measurement allows.
-        top = max(bound, _PIVOT_FACTOR * v_hi * timing.dt_interval_s[1] * 1e3)
+        top = max(top, _PIVOT_FACTOR * v_hi * timing.dt_interval_s[1] * 1e3)
         pair = (
-            f"; the repeated pair is either the ringing of a shorter defect or the entry "
-            f"and exit of one up to 2 v dt = {top:.2f} mm long"
+            "; the repeated pair is either the ringing of a shorter defect or the entry "
+            "and exit of a longer one"
         )
     return SizeEstimate(
         hypothesis=hypothesis,
@@ -174,6 +179,8 @@ def estimate_size(
         contact_speed_m_s=v,
         basis=f"below resolution: smaller than {top:.2f} mm. {timing.note}; "
         f"a delay under {timing.resolution_s * 1e3:.2f} ms at v = {v:.3f} m/s is not "
-        "separable here, and a length below 2 v dt_min could be either geometry's, "
-        f"so no point estimate{pair}",
+        f"separable here (X = 2 v dt_min = {bound:.2f} mm), and a long defect whose entry "
+        "does not ring the band shows its exit alone, so the length is bounded only by "
+        f"the longest delay searched, {timing.max_delay_s * 1e3:.2f} ms "
+        f"(2 v dt_max = {longest:.2f} mm){pair}",
     )

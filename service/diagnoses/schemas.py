@@ -121,8 +121,8 @@ class DiagnosisRead(BaseModel):
     size_below_resolution: bool = Field(
         default=False,
         description='True when the size is "smaller than" the interval\'s upper end: size_mm '
-        "null, size_interval_mm [0, X] with X = size_resolution_mm, or 2 v dt where a "
-        "repeated entry/exit pair shorter than the record resolves allows more.",
+        "null, size_interval_mm [0, top], top the most of X = size_resolution_mm and "
+        "2 v dt_max (the longest delay searched: a long defect's entry may not show).",
     )
     notes: list[str] = Field(default_factory=list, description="Remarks (fallbacks, why no call).")
     quality: QualityRead = Field(

@@ -19,9 +19,12 @@ def test_outer_race_record_posted_is_diagnosed_outer_with_a_size(client, auth) -
     assert diagnosis["parameters"]["load_n"] == LOAD_N
     assert diagnosis["parameters"]["load_source"] == "record"
     assert diagnosis["parameters"]["model_matching"] is True
-    # one impulse per pass: no separate entry and exit, so a bound, not a size
+    # one impulse per pass: no separate entry and exit, so a bound, not a size, and one
+    # that reaches the longest delay searched (a long defect's entry may not show)
     assert diagnosis["size_mm"] is None and diagnosis["size_below_resolution"] is True
-    assert diagnosis["size_interval_mm"] == [0.0, diagnosis["size_resolution_mm"]]
+    low, high = diagnosis["size_interval_mm"]
+    assert low == 0.0 and high >= diagnosis["size_resolution_mm"]
+    assert "longest delay searched" in diagnosis["size_basis"]
     assert diagnosis["size_basis"].startswith("below resolution: smaller than")
     assert {e["family"] for e in diagnosis["evidence"]} >= {"outer"}
     assert set(diagnosis["fault_frequencies_hz"]) == {"ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz"}

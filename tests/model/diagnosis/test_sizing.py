@@ -78,22 +78,30 @@ def _covered(size: float, est: SizeEstimate) -> bool:
 
 
 @pytest.mark.slow
-def test_simulated_defects_lie_within_their_interval_on_most_of_the_grid() -> None:
+def test_simulated_defects_lie_within_their_interval_on_80_percent() -> None:
     grid = _grid()
     assert len(grid) >= 100
-    coverage = np.mean([_covered(size, est) for *_, size, _, est in grid])
-    # Measured 0.62 (README, "Defect size"): below resolution is right for the short
-    # defects; the misses are 4 and 8 mm defects whose entry the simulator predicts too
-    # weak to see in the band (reported "smaller than X"), or whose delay exceeds
-    # 0.4 fault periods.
-    assert coverage >= 0.6
+    # Most of the grid is below resolution: one onset, which short defects show and
+    # long ones too (their entry does not ring the band), so the bound must reach the
+    # longest delay searched; only defects beyond it (8 mm at 1800 rpm) may fall out.
+    assert np.mean([_covered(size, est) for *_, size, _, est in grid]) >= 0.8
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="entry/exit timing covers about 2/3 of the grid, not 80 %")
-def test_simulated_defects_lie_within_their_interval_on_80_percent() -> None:
-    grid = _grid()
-    assert np.mean([_covered(size, est) for *_, size, _, est in grid]) >= 0.8
+def test_a_long_defect_whose_entry_does_not_show_is_not_bounded_below_it() -> None:
+    single = [
+        (size, est)
+        for *_, size, _, est in _grid()
+        if est.below_resolution and "1 significant onsets" in est.basis and size >= 4.0
+    ]
+    assert single, "the grid has long defects seen by their exit alone"
+    for size, est in single:
+        assert est.interval_mm is not None and est.resolution_mm is not None
+        # the bound is the longest delay searched, not the resolution X
+        assert est.interval_mm[1] > est.resolution_mm
+        assert "longest delay searched" in est.basis
+        if size <= 4.0:  # a 4 mm delay fits in 0.4 fault periods on both bearings
+            assert est.interval_mm[1] >= size, est.basis
 
 
 @pytest.mark.slow
@@ -134,7 +142,8 @@ def test_a_slowly_sampled_record_reports_a_0p3_mm_defect_below_resolution() -> N
     )
     assert est.size_mm is None and est.below_resolution
     assert est.resolution_mm is not None and est.resolution_mm > 0.3
-    assert est.interval_mm == (0.0, est.resolution_mm)
+    assert est.interval_mm is not None and est.interval_mm[0] == 0.0
+    assert est.interval_mm[1] >= est.resolution_mm
     assert "below resolution: smaller than" in est.basis
     json.dumps(est.to_dict())
 
