@@ -29,7 +29,7 @@ from model.bearing import BearingGeometry, fault_frequencies
 from model.errors import ParameterError
 
 BANK_SEED = 20261218
-BANK_SIZE = 1000
+BANK_SIZE = 4000
 FAULT_LABELS = ("outer", "inner", "ball")
 # The penalty of a Gaussian prior of scale 2.5 on each coefficient (Gelman et al. 2008,
 # a weakly informative prior): it keeps a verdict kind that the bank separates almost
@@ -38,8 +38,8 @@ PRIOR_RIDGE = 1.0 / 2.5**2
 
 # Logistic coefficients (intercept first) over ``features``; fitted by
 # ``fit_calibration`` on ``make_bank(BANK_SEED, BANK_SIZE)``.
-FAULT_COEFFICIENTS = (-0.3993, -0.8262, 1.1629, -0.3339, 0.0418, 0.9192)
-HEALTHY_COEFFICIENTS = (1.2698, -0.2982, 0.0957, -0.3528)
+FAULT_COEFFICIENTS = (-3.0377, 0.8629, -0.1383, -0.2537, -0.7126, 2.5122)
+HEALTHY_COEFFICIENTS = (0.9113, -0.2869, 0.1324, -0.1655)
 
 
 def features(

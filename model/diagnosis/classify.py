@@ -11,7 +11,9 @@
    decoy combs, rests on lines of its own (ball) and can be told from a shaft
    harmonic. None counts: ``healthy`` (``no_call`` when one was weak or could not be
    seen, or the record is too short); one, or one ahead by ``MARGIN_DECADES``: that
-   family; else the simulated signatures decide (``MATCH_RATIO``) or ``no_call``.
+   family, unless the two rest on the same carriers: then the modulation decides
+   (``_by_modulation``); else the simulated signatures decide (``MATCH_RATIO``) or
+   ``no_call``.
 5. Size of a fault from the entry-to-exit delay on its band (``sizing``).
 
 The confidence is the probability that the verdict is right, from a logistic model
@@ -59,6 +61,7 @@ from model.signal.evidence import (
     decoy_rank,
     log10_p_at,
     robust_log10_p,
+    sideband_log10_p,
 )
 from model.signal.quality import (
     LOW_BAND_ENERGY_SHARE,
@@ -229,7 +232,9 @@ def diagnose(
     notes.extend(f"{family}: {why}" for family, why in weak.items())
     strength = _strengths(sig, weak)
     matches = _match(evidence, geometry, fr, load_n, signature_store) if model_matching else None
-    verdict = _decide(sig, strength, matches, notes)
+    shared = _sharing_lines(evidence, strength, scan.segment_s)
+    modulated = {f: _sidebands_stand_out(ev, len(specs)) for f, ev in evidence.items()}
+    verdict = _decide(sig, strength, matches, notes, shared=shared, modulated=modulated)
     n_revs = x.n_samples / fs * fr
     if verdict == "healthy" and n_revs < MIN_REVOLUTIONS_HEALTHY:
         # Absence of evidence in a few revolutions is no evidence of health.
@@ -495,20 +500,67 @@ def _race_comb_explaining_ball(
     return max(by, key=lambda k: by[k])
 
 
+def _sharing_lines(
+    evidence: dict[str, FamilyEvidence], strength: dict[str, Strength], segment_s: float
+) -> frozenset[frozenset[str]]:
+    """Pairs of counting families whose fitted fundamentals lie within one SES bin.
+
+    On a bearing whose fault orders coincide (BPFO = 2 x BSF when the ball-to-pitch
+    ratio is 2 / (Z - 2), BPFI = 2 x BSF at 2 / (Z + 2)) both combs rest on the same
+    carriers, so the lead of one statistic over the other measures the comb shapes
+    (six harmonics against three with sidebands), not which defect is there.
+    """
+    df = 1.0 / segment_s
+    counting = [f for f, st in strength.items() if st is Strength.COUNTS and f in evidence]
+    return frozenset(
+        frozenset((a, b))
+        for i, a in enumerate(counting)
+        for b in counting[i + 1 :]
+        if abs(evidence[a].found_fault_hz - evidence[b].found_fault_hz) <= df
+    )
+
+
+def _sidebands_stand_out(ev: FamilyEvidence, n_searches: int) -> bool:
+    """Whether a modulated family's sidebands are significant on their own (``ROBUST_P``)."""
+    if ev.modulation_hz <= 0.0:
+        return False
+    return -(sideband_log10_p(ev) + math.log10(n_searches)) >= -math.log10(ROBUST_P)
+
+
+def _by_modulation(a: str, b: str, modulated: dict[str, bool]) -> str | None:
+    """Of two families on the same carriers, the one the modulation singles out, or None.
+
+    The simulator's defects differ there: an outer-race defect in the load zone gives a
+    steady train (no sidebands), an inner-race one is modulated at f_r, a ball at FTF.
+    The modulated family whose sidebands stand out wins over one whose do not (the
+    outer race has none); an unmodulated family wins over a modulated one whose
+    sidebands do not show. Both or neither modulated and showing: None.
+    """
+    has = {f: modulated.get(f, False) for f in (a, b)}
+    if has[a] != has[b]:
+        return a if has[a] else b
+    return None
+
+
 def _decide(
     sig: dict[str, float],
     strength: dict[str, Strength],
     matches: MatchResult | None,
     notes: list[str],
+    *,
+    shared: frozenset[frozenset[str]] = frozenset(),
+    modulated: dict[str, bool] | None = None,
 ) -> str:
     """The verdict from the families that count (``Strength.COUNTS``).
 
     None counts -> ``healthy``, or ``no_call`` when a family is ``WEAK`` (something
     is there that cannot be called) or ``SILENT`` (the record could not have shown
     it). One counts, or one
-    leads the next by ``MARGIN_DECADES`` -> that family. Otherwise the simulated
-    signatures decide when one hypothesis matches ``MATCH_RATIO`` times better,
-    else ``no_call`` (contradictory).
+    leads the next by ``MARGIN_DECADES`` -> that family, unless the two rest on the
+    same carriers (``shared``): then the one ``_by_modulation`` singles out
+    (``modulated``: whose sidebands stand out). Otherwise the simulated signatures
+    decide when one hypothesis matches ``MATCH_RATIO`` times better, else ``no_call``
+    (contradictory).
     """
     strong = sorted(
         ((f, v) for f, v in sig.items() if strength[f] is Strength.COUNTS),
@@ -519,8 +571,18 @@ def _decide(
         unsure = any(st in (Strength.WEAK, Strength.SILENT) for st in strength.values())
         return "no_call" if unsure else "healthy"
     best, s1 = strong[0]
-    if len(strong) > 1 and s1 - strong[1][1] < MARGIN_DECADES:
-        second = strong[1][0]
+    if len(strong) == 1:
+        return best
+    second, s2 = strong[1]
+    same = frozenset((best, second)) in shared
+    if same:
+        win = _by_modulation(best, second, modulated or {})
+        if win is not None:
+            notes.append(
+                f"{best} and {second} rest on the same lines; the modulation decides: {win}"
+            )
+            return win
+    if same or s1 - s2 < MARGIN_DECADES:
         if matches is not None:
             sc = matches.scores
             a, b = sc.get(best, 0.0), sc.get(second, 0.0)

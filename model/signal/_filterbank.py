@@ -239,7 +239,8 @@ def _envelopes(spec: RecordSpectrum, cuts: Sequence[_BandCut]) -> Iterator[BandE
         yield BandEnvelope(
             envelope=row[cut.edge : cut.n_keep - cut.edge],
             fs_hz=cut.fs_env_hz,
-            band_hz=(cut.i_lo * df, (cut.i_lo + cut.n_band - 1) * df),
+            # the top bin may be Nyquist's, whose i * df can round above fs / 2
+            band_hz=(cut.i_lo * df, min((cut.i_lo + cut.n_band - 1) * df, spec.fs_hz / 2)),
         )
 
 

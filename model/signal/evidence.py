@@ -729,6 +729,26 @@ def carrier_log10_p(ev: FamilyEvidence) -> float:
     return float(min(0.0, (log_sf + correction) / np.log(10.0)))
 
 
+def sideband_log10_p(ev: FamilyEvidence) -> float:
+    """``log10_p`` of the comb's sidebands ``k f* +/- m f_mod`` alone (carriers left out).
+
+    The modulation is what a modulated family has of its own (inner race: f_r, the
+    defect through the load zone; ball: FTF, the ball's turn through it): its carriers
+    ``k f*`` are what a steady impact train at that rate gives too. Same search
+    correction as ``ev.log10_p``; 0 for a comb without sidebands (the outer race).
+    """
+    k = len(ev.harmonics)
+    if k == 0 or ev.n_terms == 0 or ev.log10_p >= 0.0:
+        return 0.0
+    n_orders = ev.n_terms // k
+    if n_orders < 2:
+        return 0.0
+    side = np.asarray(ev.term_scores).reshape(k, n_orders)[:, 1:]
+    correction = ev.log10_p * np.log(10.0) - gamma_logsf(ev.statistic, float(ev.n_terms), 1.0)
+    log_sf = gamma_logsf(float(side.sum()), float(side.size), 1.0)
+    return float(min(0.0, (log_sf + correction) / np.log(10.0)))
+
+
 def log10_p_at(ev: FamilyEvidence, statistic: float) -> float:
     """``log10_p`` that ``ev`` would have with comb statistic ``statistic``.
 

@@ -122,3 +122,15 @@ def test_spectrum_of_a_buffer_and_in_place_whitening_change_no_number(
     in_place = whitened_spectrum(in_buf, overwrite=True)
     assert in_place.bins is in_buf.bins
     np.testing.assert_array_equal(in_place.bins, white.bins)
+
+
+def test_a_band_up_to_nyquist_reports_an_edge_at_most_fs_over_two() -> None:
+    # 155538 samples at 51.2 kHz: an FFT of 156250 points, whose top bin index times
+    # fs / n rounds above 25600 Hz; the reported edge must still pass as a band
+    from model._validate import band
+
+    fs = 51_200.0
+    spec = record_spectrum(np.random.default_rng(0).standard_normal(155_538), fs)
+    env = band_envelope(spec, (12_800.0, fs / 2))
+    assert env.band_hz[1] <= fs / 2
+    assert band("band_hz", env.band_hz, fs_hz=fs) == env.band_hz
