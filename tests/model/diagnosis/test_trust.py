@@ -337,43 +337,49 @@ def test_confidence_is_zero_for_no_call_and_monotone_in_significance() -> None:
     assert 0.0 < weak < strong < 1.0
 
 
-def _bpfo_equal_to_two_bsf() -> BearingGeometry:
-    """Nine balls at a ball-to-pitch ratio of 2 / (Z - 2): BPFO = 2 x BSF exactly."""
+def _coincident(race: str) -> BearingGeometry:
+    """Nine balls at a ball-to-pitch ratio of 2 / (Z - 2) (BPFO = 2 x BSF exactly) or
+    2 / (Z + 2) (BPFI = 2 x BSF exactly)."""
     z, pitch_m = 9, 0.039
+    ratio = 2.0 / (z - 2) if race == "outer" else 2.0 / (z + 2)
     return BearingGeometry(
-        name="bpfo=2bsf",
-        n_balls=z,
-        ball_diameter_m=2.0 / (z - 2) * pitch_m,
-        pitch_diameter_m=pitch_m,
+        name=f"{race}=2bsf", n_balls=z, ball_diameter_m=ratio * pitch_m, pitch_diameter_m=pitch_m
     )
 
 
-def _diagnosed_train(label: str, seed: int):  # type: ignore[no-untyped-def]
+def _diagnosed_train(label: str, seed: int, race: str):  # type: ignore[no-untyped-def]
     """The diagnosis of a 5 s bank-style fault train at 0 dB on that bearing, 25 Hz."""
     fr, fs = 25.0, 25_600.0
     rng = np.random.default_rng(seed)
     n = int(5.0 * fs)
-    y = _fault_train(rng, label, _bpfo_equal_to_two_bsf(), fr, fs, n)
+    y = _fault_train(rng, label, _coincident(race), fr, fs, n)
     x = rng.standard_normal(n) + y / np.sqrt(np.mean(y**2))
     return diagnose(
-        x, fs_hz=fs, geometry=_bpfo_equal_to_two_bsf(), shaft_speed_hz=fr, model_matching=False
+        x, fs_hz=fs, geometry=_coincident(race), shaft_speed_hz=fr, model_matching=False
     )
 
 
-def test_the_coincident_bearing_has_bpfo_equal_to_two_bsf() -> None:
-    ff = fault_frequencies(_bpfo_equal_to_two_bsf(), shaft_speed_hz=25.0)
-    assert ff.bpfo_hz == pytest.approx(2.0 * ff.bsf_hz, rel=1e-12)
+def test_the_coincident_bearings_have_a_race_order_equal_to_two_bsf() -> None:
+    outer = fault_frequencies(_coincident("outer"), shaft_speed_hz=25.0)
+    inner = fault_frequencies(_coincident("inner"), shaft_speed_hz=25.0)
+    assert outer.bpfo_hz == pytest.approx(2.0 * outer.bsf_hz, rel=1e-12)
+    assert inner.bpfi_hz == pytest.approx(2.0 * inner.bsf_hz, rel=1e-12)
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_a_ball_fault_on_the_outer_race_carriers_is_told_by_its_cage_modulation(seed) -> None:
-    # Both combs rest on the same lines; the outer comb's six harmonics out-score the
-    # ball comb's three, but only the ball's +/- FTF sidebands stand out.
-    d = _diagnosed_train("ball", seed)
+@pytest.mark.parametrize("race", ["outer", "inner"])
+def test_a_ball_fault_on_a_race_comb_s_carriers_is_told_by_its_cage_modulation(
+    race: str, seed: int
+) -> None:
+    # Both combs rest on the same lines; on the outer-race bearing the outer comb's six
+    # harmonics out-score the ball comb's three, but only the ball's +/- FTF sidebands
+    # stand out.
+    d = _diagnosed_train("ball", seed, race)
     assert d.verdict == "ball", d.notes
 
 
 @pytest.mark.parametrize("seed", range(2))
-def test_an_outer_fault_on_that_bearing_stays_outer(seed) -> None:
-    d = _diagnosed_train("outer", seed)
-    assert d.verdict == "outer", d.notes
+@pytest.mark.parametrize("race", ["outer", "inner"])
+def test_a_race_fault_on_that_bearing_stays_a_race_fault(race: str, seed: int) -> None:
+    d = _diagnosed_train(race, seed, race)
+    assert d.verdict == race, d.notes
