@@ -17,7 +17,8 @@ ratios much less). Always exits 0.
   openConMo's fast kurtogram (Antoni's, 7 levels) of the same record; target <= 0.1;
 * cold first record of a bearing (nothing in memory, an empty store) against a warm
   record, in a fresh process: the very first (numba's compiled kernel loaded from its
-  cache) and a second bearing's; target <= 5.
+  cache) and a second bearing's, each the median of ``N_COLD`` fresh processes;
+  target <= 5.
 """
 
 from __future__ import annotations
@@ -159,6 +160,10 @@ print(json.dumps(times))
 """
 
 
+# Fresh processes timed for the cold figures (one takes about a second).
+N_COLD = 5
+
+
 def _cold(directory: Path) -> tuple[float, float, float]:
     out = subprocess.run(
         [sys.executable, "-c", _COLD, str(REPO), str(directory)],
@@ -211,7 +216,9 @@ def main() -> int:
             peer,
             "openConMo fast kurtogram",
         )
-    very_first, first_of_second, warm = _cold(directory)
+    # one fresh process is one sample of the cold path: the median of N_COLD of them
+    colds = [_cold(directory) for _ in range(N_COLD)]
+    very_first, first_of_second, warm = (statistics.median(c[i] for c in colds) for i in range(3))
     _line(
         "cold first record of a bearing", first_of_second / warm, 5.0, first_of_second, warm, "warm"
     )

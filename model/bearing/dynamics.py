@@ -335,9 +335,10 @@ def _integrate_kernel(cases, params, modes, n_balls, state0, dt, n_sub, n_skip, 
 
 
 def _lanes_frame(fc, fsn, fp, defect, cos_off, sin_off, cj, sj, hit, dip):
-    # What a frame fixes for every lane: each ball's direction (cj, sj: z x lanes) and
-    # the ball in the defect with its dip, as _acceleration computes them. Two RK4
-    # stages share the midpoint frame, and a step's end serves the next step's start.
+    # What a frame fixes for every lane: each ball's direction (cj, sj, one per ball:
+    # the lanes share the cage, _work_items groups them so) and the ball in the defect
+    # with its dip, as _acceleration computes them. Two RK4 stages share the midpoint
+    # frame, and a step's end serves the next step's start.
     width, depth, mode = defect
     n_lanes = fc.shape[0]
     z = cos_off.shape[0]
@@ -357,11 +358,8 @@ def _lanes_frame(fc, fsn, fp, defect, cos_off, sin_off, cj, sj, hit, dip):
         else:
             dip[c] = 0.0
     for j in range(z):
-        co = cos_off[j]
-        so = sin_off[j]
-        for c in range(n_lanes):
-            cj[j, c] = fc[c] * co - fsn[c] * so
-            sj[j, c] = fsn[c] * co + fc[c] * so
+        cj[j] = fc[0] * cos_off[j] - fsn[0] * sin_off[j]
+        sj[j] = fsn[0] * cos_off[j] + fc[0] * sin_off[j]
 
 
 def _lanes_accel(xs, vxs, ys, vys, contact, cj, sj, hit, dip, work, ax, ay):
@@ -375,11 +373,13 @@ def _lanes_accel(xs, vxs, ys, vys, contact, cj, sj, hit, dip, work, ax, ay):
         fx[c] = 0.0
         fy[c] = 0.0
     for j in range(cj.shape[0]):
+        cjj = cj[j]
+        sjj = sj[j]
         # A ball out of contact in every lane adds exact zeros: skip its square roots.
         n_contact = 0
         for c in range(n_lanes):
             gap = dip[c] if j == hit[c] else 0.0
-            delta = max(xs[c] * cj[j, c] + ys[c] * sj[j, c] - clearance[c] - gap, 0.0)
+            delta = max(xs[c] * cjj + ys[c] * sjj - clearance[c] - gap, 0.0)
             deltas[c] = delta
             n_contact += delta > 0.0
         if n_contact == 0:
@@ -387,8 +387,8 @@ def _lanes_accel(xs, vxs, ys, vys, contact, cj, sj, hit, dip, work, ax, ay):
         for c in range(n_lanes):
             delta = deltas[c]
             q = k[c] * delta * math.sqrt(delta)
-            fx[c] += q * cj[j, c]
-            fy[c] += q * sj[j, c]
+            fx[c] += q * cjj
+            fy[c] += q * sjj
     for c in range(n_lanes):
         ax[c] = (load[c] - damping[c] * vxs[c] - fx[c]) / mass[c]
         ay[c] = (-damping[c] * vys[c] - fy[c]) / mass[c]
@@ -427,9 +427,11 @@ def _lanes_stage(state, a, slope, stage, velocities):
 
 
 def _lanes_kernel(lanes, params, modes, n_balls, state0, dt, n_sub, n_skip, out):
-    # _integrate_kernel for sets that share the ball count and the step counts: they
-    # advance in lockstep, one step of all lanes at a time, so the ball sums of the
-    # lanes run as vector instructions. Per lane, the same operations in the same order.
+    # _integrate_kernel for sets that share the ball count, the step counts and the cage
+    # (step, cage speed and phase): they advance in lockstep, one step of all lanes at a
+    # time, so the ball sums of the lanes run as vector instructions, and the balls'
+    # directions are computed once for all. Per lane, the same operations in the same
+    # order (the shared directions are bit for bit each lane's own).
     n_lanes = lanes.shape[0]
     first = lanes[0]
     z = n_balls[first]
@@ -479,8 +481,8 @@ def _lanes_kernel(lanes, params, modes, n_balls, state0, dt, n_sub, n_skip, out)
     defect = (width, depth, mode)
     work = (np.empty(n_lanes), np.empty(n_lanes), np.empty(n_lanes))
     # per frame (start / middle / end): ball directions, the ball in the defect, its dip
-    mid_cj, mid_sj = np.empty((z, n_lanes)), np.empty((z, n_lanes))
-    end_cj, end_sj = np.empty((z, n_lanes)), np.empty((z, n_lanes))
+    mid_cj, mid_sj = np.empty(z), np.empty(z)
+    end_cj, end_sj = np.empty(z), np.empty(z)
     mid_hit, end_hit = np.empty(n_lanes, dtype=np.int64), np.empty(n_lanes, dtype=np.int64)
     mid_dip, end_dip = np.empty(n_lanes), np.empty(n_lanes)
     # frames (cos, sin of the cage angle; defect phase) at the step's start, middle, end
@@ -589,17 +591,25 @@ MIN_LANES = 8
 
 
 def _work_items(
-    n_balls: np.ndarray, n_sub: np.ndarray, n_skip: np.ndarray, workers: int
+    n_balls: np.ndarray,
+    n_sub: np.ndarray,
+    n_skip: np.ndarray,
+    cages: np.ndarray,
+    workers: int,
 ) -> list[tuple[bool, np.ndarray]]:
     """Shares of the sets for the threads: (as lanes?, set indices) per share.
 
-    Sets of one (ball count, steps per sample, skipped steps) group advance in lockstep,
-    a contiguous block of at least ``MIN_LANES`` of them per thread; the sets left over
-    run one at a time, interleaved over the threads (which balances sets of different
-    cost: speeds).
+    Sets of one group, the same ball count, steps per sample, skipped steps and cage (a
+    row of ``cages``: step, cage speed and phase, so that the lanes share the balls'
+    directions), advance in lockstep, a contiguous block of at least ``MIN_LANES`` of
+    them per thread; the sets left over run one at a time, interleaved over the threads
+    (which balances sets of different cost: speeds).
     """
-    groups: dict[tuple[int, int, int], list[int]] = {}
-    for i, key in enumerate(zip(n_balls.tolist(), n_sub.tolist(), n_skip.tolist(), strict=True)):
+    keys = zip(
+        n_balls.tolist(), n_sub.tolist(), n_skip.tolist(), map(tuple, cages.tolist()), strict=True
+    )
+    groups: dict[tuple[int, int, int, tuple[float, ...]], list[int]] = {}
+    for i, key in enumerate(keys):
         groups.setdefault(key, []).append(i)
     items: list[tuple[bool, np.ndarray]] = []
     single: list[int] = []
@@ -688,7 +698,8 @@ def integrate_batch(
     workers = min(n, os.cpu_count() or 1) if n_threads is None else min(n, n_threads)
     args = (rows, modes, n_balls, state0, dt, n_sub, n_skip, out)
     one_set, lanes = _compiled_kernel()
-    items = _work_items(n_balls, n_sub, n_skip, workers)
+    cages = np.column_stack([dt, rows[:, 5], rows[:, 6]])
+    items = _work_items(n_balls, n_sub, n_skip, cages, workers)
     if workers == 1 or len(items) == 1:
         for as_lanes, share in items:
             (lanes if as_lanes else one_set)(share, *args)
