@@ -334,13 +334,13 @@ def _integrate_kernel(cases, params, modes, n_balls, state0, dt, n_sub, n_skip, 
             start = end
 
 
-def _lanes_frame(fc, fsn, fp, defect, cos_off, sin_off, cj, sj, hit, dip):
-    # What a frame fixes for every lane: each ball's direction (cj, sj, one per ball:
-    # the lanes share the cage, _work_items groups them so) and the ball in the defect
-    # with its dip, as _acceleration computes them. Two RK4 stages share the midpoint
-    # frame, and a step's end serves the next step's start.
+def _lanes_frame(cage, fp, defect, cos_off, sin_off, cj, sj, hit, dip):
+    # What a frame fixes: each ball's direction (cj, sj, one per ball: the lanes share
+    # the cage, whose cos and sin are ``cage``) and, per lane, the ball in the defect
+    # (defect phase fp) with its dip, as _acceleration computes them. Two RK4 stages
+    # share the midpoint frame, and a step's end serves the next step's start.
     width, depth, mode = defect
-    n_lanes = fc.shape[0]
+    n_lanes = fp.shape[0]
     z = cos_off.shape[0]
     spacing = 2.0 * math.pi / z
     # Branch-free where it can be (it vectorizes); the sine only where a ball is in a defect.
@@ -358,8 +358,8 @@ def _lanes_frame(fc, fsn, fp, defect, cos_off, sin_off, cj, sj, hit, dip):
         else:
             dip[c] = 0.0
     for j in range(z):
-        cj[j] = fc[0] * cos_off[j] - fsn[0] * sin_off[j]
-        sj[j] = fsn[0] * cos_off[j] + fc[0] * sin_off[j]
+        cj[j] = cage[0] * cos_off[j] - cage[1] * sin_off[j]
+        sj[j] = cage[1] * cos_off[j] + cage[0] * sin_off[j]
 
 
 def _lanes_accel(xs, vxs, ys, vys, contact, cj, sj, hit, dip, work, ax, ay):
@@ -394,19 +394,18 @@ def _lanes_accel(xs, vxs, ys, vys, contact, cj, sj, hit, dip, work, ax, ay):
         ay[c] = (-damping[c] * vys[c] - fy[c]) / mass[c]
 
 
-def _lanes_advance(frame, turn, out):
-    # _advance of every lane, written out so that it vectorizes.
-    c0, s0, psi0 = frame
+def _lanes_advance(cage, psi0, turn, cage_out, psi1):
+    # _advance of the shared cage and of every lane's defect phase, written out so
+    # that it vectorizes.
     cos_half, sin_half, dpsi, period = turn
-    c1, s1, psi1 = out
-    for c in range(c0.shape[0]):
+    cage_out[0] = cage[0] * cos_half - cage[1] * sin_half
+    cage_out[1] = cage[1] * cos_half + cage[0] * sin_half
+    for c in range(psi0.shape[0]):
         psi = psi0[c] + dpsi[c]
         if psi >= period[c]:
             psi -= period[c]
         elif psi < 0.0:
             psi += period[c]
-        c1[c] = c0[c] * cos_half[c] - s0[c] * sin_half[c]
-        s1[c] = s0[c] * cos_half[c] + c0[c] * sin_half[c]
         psi1[c] = psi
 
 
@@ -452,8 +451,6 @@ def _lanes_kernel(lanes, params, modes, n_balls, state0, dt, n_sub, n_skip, out)
     h = np.empty(n_lanes)
     half = np.empty(n_lanes)
     sixth = np.empty(n_lanes)
-    cos_half = np.empty(n_lanes)
-    sin_half = np.empty(n_lanes)
     dpsi = np.empty(n_lanes)
     period = np.empty(n_lanes)
     x = np.empty(n_lanes)
@@ -471,8 +468,6 @@ def _lanes_kernel(lanes, params, modes, n_balls, state0, dt, n_sub, n_skip, out)
         h[c] = dt[case]
         half[c] = 0.5 * h[c]
         sixth[c] = h[c] / 6.0
-        cos_half[c] = math.cos(0.5 * h[c] * p[5])
-        sin_half[c] = math.sin(0.5 * h[c] * p[5])
         dpsi[c] = 0.5 * h[c] * p[7]
         period[c] = math.pi if mode[c] == 2 else 2.0 * math.pi
         x[c], vx[c] = state0[case, 0], state0[case, 1]
@@ -485,10 +480,10 @@ def _lanes_kernel(lanes, params, modes, n_balls, state0, dt, n_sub, n_skip, out)
     end_cj, end_sj = np.empty(z), np.empty(z)
     mid_hit, end_hit = np.empty(n_lanes, dtype=np.int64), np.empty(n_lanes, dtype=np.int64)
     mid_dip, end_dip = np.empty(n_lanes), np.empty(n_lanes)
-    # frames (cos, sin of the cage angle; defect phase) at the step's start, middle, end
-    sc, ss, sp = np.empty(n_lanes), np.empty(n_lanes), np.empty(n_lanes)
-    mc, ms, mp = np.empty(n_lanes), np.empty(n_lanes), np.empty(n_lanes)
-    ec, es, ep = np.empty(n_lanes), np.empty(n_lanes), np.empty(n_lanes)
+    # frames at the step's start, middle and end: cos and sin of the shared cage angle,
+    # each lane's defect phase
+    s_cage, m_cage, e_cage = np.empty(2), np.empty(2), np.empty(2)
+    sp, mp, ep = np.empty(n_lanes), np.empty(n_lanes), np.empty(n_lanes)
     xs, vxs, ys, vys = np.empty(n_lanes), np.empty(n_lanes), np.empty(n_lanes), np.empty(n_lanes)
     k2vx, k2vy = np.empty(n_lanes), np.empty(n_lanes)
     k3vx, k3vy = np.empty(n_lanes), np.empty(n_lanes)
@@ -502,13 +497,15 @@ def _lanes_kernel(lanes, params, modes, n_balls, state0, dt, n_sub, n_skip, out)
         np.empty(n_lanes),
     )
     state, stage = (x, vx, y, vy), (xs, vxs, ys, vys)
-    turn = (cos_half, sin_half, dpsi, period)
+    cage_turn = 0.5 * h[0] * params[first, 5]
+    turn = (math.cos(cage_turn), math.sin(cage_turn), dpsi, period)
     zero = np.zeros(n_lanes)
     spare = (np.empty(n_lanes), np.empty(n_lanes))  # velocities a stage copies, unused
-    for c in range(n_lanes):
-        sc[c], ss[c], sp[c] = _frame(0.0, params[lanes[c]], mode[c])
+    s_cage[0], s_cage[1], sp[0] = _frame(0.0, params[first], mode[0])
+    for c in range(1, n_lanes):
+        sp[c] = _frame(0.0, params[lanes[c]], mode[c])[2]
     _lanes_stage(state, zero, (zero, zero, zero, zero), stage, spare)
-    _lanes_frame(sc, ss, sp, defect, cos_off, sin_off, end_cj, end_sj, end_hit, end_dip)
+    _lanes_frame(s_cage, sp, defect, cos_off, sin_off, end_cj, end_sj, end_hit, end_dip)
     _lanes_accel(xs, vxs, ys, vys, contact, end_cj, end_sj, end_hit, end_dip, work, ax, ay)
     total = skip + (n_out - 1) * sub
     step = 0
@@ -525,12 +522,13 @@ def _lanes_kernel(lanes, params, modes, n_balls, state0, dt, n_sub, n_skip, out)
         if step >= total:
             break
         if step % sub == 0:
-            for c in range(n_lanes):
-                sc[c], ss[c], sp[c] = _frame(step * h[c], params[lanes[c]], mode[c])
-        _lanes_advance((sc, ss, sp), turn, (mc, ms, mp))
-        _lanes_advance((mc, ms, mp), turn, (ec, es, ep))
-        _lanes_frame(mc, ms, mp, defect, cos_off, sin_off, mid_cj, mid_sj, mid_hit, mid_dip)
-        _lanes_frame(ec, es, ep, defect, cos_off, sin_off, end_cj, end_sj, end_hit, end_dip)
+            s_cage[0], s_cage[1], sp[0] = _frame(step * h[0], params[first], mode[0])
+            for c in range(1, n_lanes):
+                sp[c] = _frame(step * h[c], params[lanes[c]], mode[c])[2]
+        _lanes_advance(s_cage, sp, turn, m_cage, mp)
+        _lanes_advance(m_cage, mp, turn, e_cage, ep)
+        _lanes_frame(m_cage, mp, defect, cos_off, sin_off, mid_cj, mid_sj, mid_hit, mid_dip)
+        _lanes_frame(e_cage, ep, defect, cos_off, sin_off, end_cj, end_sj, end_hit, end_dip)
         # Classical RK4 as in _integrate_kernel; the stage-1 slope is (v, a).
         _lanes_stage(state, half, (vx, ax, vy, ay), stage, (k2x, k2y))
         _lanes_accel(xs, vxs, ys, vys, contact, mid_cj, mid_sj, mid_hit, mid_dip, work, k2vx, k2vy)
@@ -546,8 +544,9 @@ def _lanes_kernel(lanes, params, modes, n_balls, state0, dt, n_sub, n_skip, out)
         step += 1
         _lanes_stage(state, zero, (zero, zero, zero, zero), stage, spare)
         _lanes_accel(xs, vxs, ys, vys, contact, end_cj, end_sj, end_hit, end_dip, work, ax, ay)
+        s_cage[0], s_cage[1] = e_cage[0], e_cage[1]
         for c in range(n_lanes):
-            sc[c], ss[c], sp[c] = ec[c], es[c], ep[c]
+            sp[c] = ep[c]
 
 
 # nogil lets threads run parallel sets; numba's own parallel=True would double the

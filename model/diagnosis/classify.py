@@ -232,9 +232,15 @@ def diagnose(
     notes.extend(f"{family}: {why}" for family, why in weak.items())
     strength = _strengths(sig, weak)
     matches = _match(evidence, geometry, fr, load_n, signature_store) if model_matching else None
-    shared = _sharing_lines(evidence, strength, scan.segment_s)
-    modulated = {f: _sidebands_stand_out(ev, len(specs)) for f, ev in evidence.items()}
-    verdict = _decide(sig, strength, matches, notes, shared=shared, modulated=modulated)
+    verdict = _decide(
+        sig,
+        strength,
+        matches,
+        notes,
+        evidence=evidence,
+        segment_s=scan.segment_s,
+        n_searches=len(specs),
+    )
     n_revs = x.n_samples / fs * fr
     if verdict == "healthy" and n_revs < MIN_REVOLUTIONS_HEALTHY:
         # Absence of evidence in a few revolutions is no evidence of health.
@@ -500,24 +506,15 @@ def _race_comb_explaining_ball(
     return max(by, key=lambda k: by[k])
 
 
-def _sharing_lines(
-    evidence: dict[str, FamilyEvidence], strength: dict[str, Strength], segment_s: float
-) -> frozenset[frozenset[str]]:
-    """Pairs of counting families whose fitted fundamentals lie within one SES bin.
+def _same_carriers(a: FamilyEvidence, b: FamilyEvidence, segment_s: float) -> bool:
+    """Whether two families' fitted fundamentals lie within one SES bin.
 
     On a bearing whose fault orders coincide (BPFO = 2 x BSF when the ball-to-pitch
     ratio is 2 / (Z - 2), BPFI = 2 x BSF at 2 / (Z + 2)) both combs rest on the same
     carriers, so the lead of one statistic over the other measures the comb shapes
     (six harmonics against three with sidebands), not which defect is there.
     """
-    df = 1.0 / segment_s
-    counting = [f for f, st in strength.items() if st is Strength.COUNTS and f in evidence]
-    return frozenset(
-        frozenset((a, b))
-        for i, a in enumerate(counting)
-        for b in counting[i + 1 :]
-        if abs(evidence[a].found_fault_hz - evidence[b].found_fault_hz) <= df
-    )
+    return abs(a.found_fault_hz - b.found_fault_hz) <= 1.0 / segment_s
 
 
 def _sidebands_stand_out(ev: FamilyEvidence, n_searches: int) -> bool:
@@ -527,7 +524,7 @@ def _sidebands_stand_out(ev: FamilyEvidence, n_searches: int) -> bool:
     return -(sideband_log10_p(ev) + math.log10(n_searches)) >= -math.log10(ROBUST_P)
 
 
-def _by_modulation(a: str, b: str, modulated: dict[str, bool]) -> str | None:
+def _by_modulation(a: FamilyEvidence, b: FamilyEvidence, n_searches: int) -> str | None:
     """Of two families on the same carriers, the one the modulation singles out, or None.
 
     The simulator's defects differ there: an outer-race defect in the load zone gives a
@@ -536,9 +533,9 @@ def _by_modulation(a: str, b: str, modulated: dict[str, bool]) -> str | None:
     outer race has none); an unmodulated family wins over a modulated one whose
     sidebands do not show. Both or neither modulated and showing: None.
     """
-    has = {f: modulated.get(f, False) for f in (a, b)}
-    if has[a] != has[b]:
-        return a if has[a] else b
+    has_a, has_b = (_sidebands_stand_out(ev, n_searches) for ev in (a, b))
+    if has_a != has_b:
+        return a.family if has_a else b.family
     return None
 
 
@@ -548,19 +545,19 @@ def _decide(
     matches: MatchResult | None,
     notes: list[str],
     *,
-    shared: frozenset[frozenset[str]] = frozenset(),
-    modulated: dict[str, bool] | None = None,
+    evidence: dict[str, FamilyEvidence],
+    segment_s: float,
+    n_searches: int,
 ) -> str:
     """The verdict from the families that count (``Strength.COUNTS``).
 
     None counts -> ``healthy``, or ``no_call`` when a family is ``WEAK`` (something
     is there that cannot be called) or ``SILENT`` (the record could not have shown
-    it). One counts, or one
-    leads the next by ``MARGIN_DECADES`` -> that family, unless the two rest on the
-    same carriers (``shared``): then the one ``_by_modulation`` singles out
-    (``modulated``: whose sidebands stand out). Otherwise the simulated signatures
-    decide when one hypothesis matches ``MATCH_RATIO`` times better, else ``no_call``
-    (contradictory).
+    it). One counts, or one leads the next by ``MARGIN_DECADES`` -> that family,
+    unless the two rest on the same carriers (``_same_carriers``): then the one
+    ``_by_modulation`` singles out (whose sidebands stand out). Otherwise the
+    simulated signatures decide when one hypothesis matches ``MATCH_RATIO`` times
+    better, else ``no_call`` (contradictory).
     """
     strong = sorted(
         ((f, v) for f, v in sig.items() if strength[f] is Strength.COUNTS),
@@ -574,9 +571,9 @@ def _decide(
     if len(strong) == 1:
         return best
     second, s2 = strong[1]
-    same = frozenset((best, second)) in shared
+    same = _same_carriers(evidence[best], evidence[second], segment_s)
     if same:
-        win = _by_modulation(best, second, modulated or {})
+        win = _by_modulation(evidence[best], evidence[second], n_searches)
         if win is not None:
             notes.append(
                 f"{best} and {second} rest on the same lines; the modulation decides: {win}"

@@ -719,14 +719,8 @@ def carrier_log10_p(ev: FamilyEvidence) -> float:
     carriers are a machine's lines at +/- the modulation, not that signature.
     Same search correction as ``ev.log10_p``; equal to it for an outer comb.
     """
-    k = len(ev.harmonics)
-    if k == 0 or ev.n_terms == 0 or ev.log10_p >= 0.0:
-        return 0.0
-    n_orders = ev.n_terms // k
-    carriers = np.asarray(ev.term_scores[::n_orders])
-    correction = ev.log10_p * np.log(10.0) - gamma_logsf(ev.statistic, float(ev.n_terms), 1.0)
-    log_sf = gamma_logsf(float(carriers.sum()), float(carriers.size), 1.0)
-    return float(min(0.0, (log_sf + correction) / np.log(10.0)))
+    terms = _terms_by_harmonic(ev)
+    return 0.0 if terms is None else _terms_log10_p(ev, terms[:, 0])
 
 
 def sideband_log10_p(ev: FamilyEvidence) -> float:
@@ -737,15 +731,27 @@ def sideband_log10_p(ev: FamilyEvidence) -> float:
     ``k f*`` are what a steady impact train at that rate gives too. Same search
     correction as ``ev.log10_p``; 0 for a comb without sidebands (the outer race).
     """
+    terms = _terms_by_harmonic(ev)
+    if terms is None or terms.shape[1] < 2:
+        return 0.0
+    return _terms_log10_p(ev, terms[:, 1:])
+
+
+def _terms_by_harmonic(ev: FamilyEvidence) -> np.ndarray | None:
+    """The comb's term scores, one row per harmonic (carrier first), or None without
+    evidence."""
     k = len(ev.harmonics)
     if k == 0 or ev.n_terms == 0 or ev.log10_p >= 0.0:
-        return 0.0
-    n_orders = ev.n_terms // k
-    if n_orders < 2:
-        return 0.0
-    side = np.asarray(ev.term_scores).reshape(k, n_orders)[:, 1:]
+        return None
+    return np.asarray(ev.term_scores).reshape(k, ev.n_terms // k)
+
+
+def _terms_log10_p(ev: FamilyEvidence, scores: np.ndarray) -> float:
+    """``log10_p`` of some of the comb's terms alone: their own noise law
+    (``Gamma(size, 1)``), the search correction of ``ev.log10_p``."""
+    scores = np.ascontiguousarray(scores).ravel()
     correction = ev.log10_p * np.log(10.0) - gamma_logsf(ev.statistic, float(ev.n_terms), 1.0)
-    log_sf = gamma_logsf(float(side.sum()), float(side.size), 1.0)
+    log_sf = gamma_logsf(float(scores.sum()), float(scores.size), 1.0)
     return float(min(0.0, (log_sf + correction) / np.log(10.0)))
 
 
