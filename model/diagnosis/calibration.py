@@ -23,7 +23,6 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize as sopt
 
 from model.bearing import BearingGeometry, fault_frequencies
 from model.errors import ParameterError
@@ -138,6 +137,8 @@ def fit_calibration(x: np.ndarray, right: np.ndarray, *, ridge: float = PRIOR_RI
         ll = np.logaddexp(0.0, z) - y * z
         p = 1.0 / (1.0 + np.exp(-z))
         return float(ll.sum() + 0.5 * (penalty * w * w).sum()), x.T @ (p - y) + penalty * w
+
+    import scipy.optimize as sopt  # here: only the calibration fit needs the optimiser
 
     res = sopt.minimize(loss, np.zeros(x.shape[1]), jac=True, method="L-BFGS-B")
     return np.asarray(res.x)

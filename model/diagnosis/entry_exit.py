@@ -24,10 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft as sfft
-import scipy.signal as ssig
-import scipy.stats as sstats
 
 from model import _validate as check
+from model._lean import find_peaks, norm_isf, norm_sf
 from model.bearing.geometry import BearingGeometry
 from model.errors import ParameterError
 from model.signal._filterbank import RecordSpectrum, band_envelope
@@ -327,7 +326,7 @@ def _onsets(seg: np.ndarray, fs: float, bw: float, *, max_lag: int) -> tuple[np.
     mean = d.mean(axis=0)
     se = d.std(axis=0, ddof=1) / math.sqrt(n)
     z = np.where(se > 0, mean / np.maximum(se, np.finfo(float).tiny), 0.0)
-    z_crit = float(sstats.norm.isf(DETECTION_P / z.size))
+    z_crit = norm_isf(DETECTION_P / z.size)
     local = np.r_[False, (z[1:-1] >= z[:-2]) & (z[1:-1] > z[2:]), False]
     cand = np.flatnonzero(local & (z > z_crit))
     kept: list[int] = []
@@ -345,15 +344,15 @@ def _onsets(seg: np.ndarray, fs: float, bw: float, *, max_lag: int) -> tuple[np.
         if c != main and mean[c] >= _MIN_RISE_SHARE * mean[main] and abs(c - main) <= max_lag
     ]  # fmt: skip
     if not others:
-        return np.asarray([main + h]), min(float(sstats.norm.sf(z[main])) * z.size, 1.0)
+        return np.asarray([main + h]), min(norm_sf(z[main]) * z.size, 1.0)
     other = max(others, key=lambda c: abs(c - main))
-    p = min(float(sstats.norm.sf(min(z[main], z[other]))) * z.size, 1.0)
+    p = min(norm_sf(min(z[main], z[other])) * z.size, 1.0)
     return np.sort(np.asarray([main, other])) + h, p
 
 
 def _passes(power: np.ndarray, fs: float, period_s: float, half: int) -> np.ndarray:
     """Peak indices of the stronger half of the ball passes, clear of the edges."""
-    peaks, _ = ssig.find_peaks(power, distance=max(int(0.6 * period_s * fs), 1))
+    peaks = find_peaks(power, distance=max(int(0.6 * period_s * fs), 1))
     peaks = peaks[(peaks >= half) & (peaks < power.size - half)]
     if peaks.size == 0:
         return peaks

@@ -26,14 +26,15 @@ over the size grid (loads and corners marginalised).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.stats as sstats
 
+from model._lean import chi2_ppf
 from model.diagnosis.signatures.library import (
     HYPOTHESES,
     REL_FLOOR,
@@ -180,9 +181,15 @@ def _line_amplitude(power: float, snr_db: float, threshold: float, dof: float) -
     return 0.5 * math.log(max(floor * (threshold - 1.0), 1e-300)), False, 0.0
 
 
+@functools.lru_cache(maxsize=256)
+def _threshold(dof: float) -> float:
+    """Normalised power above which a line counts as detected (``DETECTION_QUANTILE``)."""
+    return chi2_ppf(DETECTION_QUANTILE, dof) / dof
+
+
 def _measure(evidence: Any) -> _Measured:
     dof = float(getattr(evidence, "dof", 2.0) or 2.0)
-    threshold = float(sstats.chi2.ppf(DETECTION_QUANTILE, dof) / dof)
+    threshold = _threshold(dof)
     ks, ln_amp, det, sig = [], [], [], []
     sb_idx, sb_ln, sb_det, sb_sig = [], [], [], []
     for line in evidence.harmonics:
@@ -337,7 +344,7 @@ def _unexplained_loss(
         if family == hypothesis or other is None:
             continue
         dof = float(getattr(other, "dof", 2.0) or 2.0)
-        threshold = float(sstats.chi2.ppf(DETECTION_QUANTILE, dof) / dof)
+        threshold = _threshold(dof)
         for line in other.harmonics:
             if line.coincident:
                 continue

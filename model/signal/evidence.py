@@ -23,8 +23,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.ndimage as ndi
 import scipy.special as special
-import scipy.stats as sstats
 
+from model._lean import chi2_ppf
 from model._validate import in_range, integer, non_negative, positive
 from model.errors import ParameterError
 from model.signal.envelope import AveragedSES
@@ -168,13 +168,13 @@ class NormalisedSES:
 @functools.lru_cache(maxsize=256)
 def detection_ratio(dof: float) -> float:
     """Normalised power above which a bin counts as a line (``DETECTION_QUANTILE``)."""
-    return float(sstats.chi2.ppf(DETECTION_QUANTILE, dof) / dof)
+    return float(chi2_ppf(DETECTION_QUANTILE, dof) / dof)
 
 
 @functools.lru_cache(maxsize=256)
 def _median_to_mean(dof: float) -> float:
     """Median of ``chi2(dof) / dof``: turns a median floor into a mean floor."""
-    return float(sstats.chi2.ppf(0.5, dof) / dof)
+    return float(chi2_ppf(0.5, dof) / dof)
 
 
 def normalise_ses(ses: AveragedSES, *, max_frequency_hz: float) -> NormalisedSES:

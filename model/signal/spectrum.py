@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft as sfft
-import scipy.signal as ssig
 
+from model._lean import hann_periodic
 from model._validate import integer, positive, signal_1d
 
 
@@ -69,7 +69,7 @@ def amplitude_spectrum(samples: np.ndarray, *, fs_hz: float, pad_factor: int = 1
     fs = positive("fs_hz", fs_hz)
     x = signal_1d("samples", samples)
     pad = integer("pad_factor", pad_factor, minimum=1)
-    w = ssig.windows.hann(x.size, sym=False)
+    w = hann_periodic(x.size)
     n_fft = x.size if pad == 1 else sfft.next_fast_len(pad * x.size, real=True)
     amp = np.abs(sfft.rfft((x - x.mean()) * w, n=n_fft)) * 2.0 / w.sum()
     return Spectrum(frequency_hz=sfft.rfftfreq(n_fft, 1.0 / fs), amplitude=amp, fs_hz=fs)

@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.ndimage as ndi
-import scipy.stats as sstats
 
+from model._lean import chi2_logsf
 from model._validate import in_range, positive, signal_1d
 from model.errors import ParameterError
 from model.signal._filterbank import RecordSpectrum, record_spectrum
@@ -212,7 +212,7 @@ def _line_population_log10_p(
     n_other = max(n_span - own_idx.shape[1], 1)
     u = (1.0 + np.maximum(n_ge - n_own_ge, 0)) / (1.0 + n_other)
     fisher = -2.0 * np.log(u).sum(axis=1)
-    log_sf = sstats.chi2.logsf(fisher, 2 * N_SHAFT_HARMONICS)
+    log_sf = chi2_logsf(fisher, 2 * N_SHAFT_HARMONICS)
     return log_sf / np.log(10.0)
 
 

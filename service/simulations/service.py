@@ -5,19 +5,11 @@ from __future__ import annotations
 import io
 import math
 import uuid
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from sqlalchemy.orm import Session
 
-from model.bearing import (
-    Defect,
-    SimulationCase,
-    SimulationResult,
-    simulate_response,
-    summarize_simulation,
-)
-from model.bearing.simulate import PATIL_STEP_DEG
 from model.errors import ModelError, ParameterError
 from service.bearings.service import resolve_bearing
 from service.config import Settings
@@ -28,6 +20,9 @@ from service.records.schemas import RecordMetadata
 from service.records.upload import Upload
 from service.simulations.schemas import SimulationRead, SimulationRequest
 from service.workers import WorkerPool, run_call
+
+if TYPE_CHECKING:
+    from model.bearing import SimulationResult
 
 # The simulator's default start-up transient is at most this long (see simulate_batch).
 _MAX_TRANSIENT_S = 1.0
@@ -44,6 +39,10 @@ def run_simulation(
 ) -> SimulationRead:
     """Simulate the case of ``request`` (in a worker of ``pool``, which loads numba); with
     ``store``, keep it as a record and diagnose it."""
+    # The simulator (and the scipy toolboxes it loads) comes into this process with the
+    # first simulation request, not at start: the service's diagnoses never need it.
+    from model.bearing import Defect, SimulationCase, simulate_response, summarize_simulation
+
     _check_bounds(request, settings)
     geometry = resolve_bearing(session, org_id, request.bearing).geometry
     defect = None
@@ -80,6 +79,8 @@ def run_simulation(
 
 def rk4_steps(request: SimulationRequest) -> int:
     """Upper bound of the RK4 steps the simulator takes for ``request`` (its cost)."""
+    from model.bearing.simulate import PATIL_STEP_DEG
+
     shaft_hz = request.rpm / 60.0
     step_s = math.radians(PATIL_STEP_DEG) / (2.0 * math.pi * shaft_hz)
     per_sample = max(1, math.ceil((1.0 / request.fs_hz) / step_s))

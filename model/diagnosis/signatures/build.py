@@ -13,7 +13,6 @@ from dataclasses import replace
 from model import _validate as check
 from model.bearing.geometry import BearingGeometry
 from model.bearing.rating import static_load_rating_n
-from model.diagnosis.signatures import simulate
 from model.diagnosis.signatures.cache import (
     _CACHE,
     _CACHE_LOCK,
@@ -133,7 +132,11 @@ def _build_node(
         else:
             load_bin = None if load_n is None else _log_bin(float(load_n), LOAD_BIN_REL)
             loads = default_loads_n(geometry) if load_bin is None else (round(load_bin, 3),)
-            signatures = simulate.simulate_signatures(geometry, node_hz, loads, sizes)
+            # here, not at the top: the simulator and scipy's signal toolbox are only
+            # loaded by the process that builds (the service's workers never do)
+            from model.diagnosis.signatures.simulate import simulate_signatures
+
+            signatures = simulate_signatures(geometry, node_hz, loads, sizes)
             with _CACHE_LOCK:
                 _STATS["simulations"] += 1
             library = SignatureLibrary(

@@ -1,0 +1,133 @@
+"""The few ``scipy.stats`` and ``scipy.signal`` functions the diagnosis calls, without them.
+
+Importing ``scipy.signal`` or ``scipy.stats`` loads about 45 MiB of modules (stats,
+optimize, linalg, interpolate, sparse) into the server and every diagnosis worker, for
+a window, a peak picker and four distribution functions. These evaluate the same
+expressions as scipy (``scipy.stats.chi2`` and ``norm`` at loc 0, scale 1;
+``scipy.signal.windows.hann``; ``scipy.signal.find_peaks`` with ``distance``) on
+``scipy.special`` and numpy, so the results are the same to the bit
+(``tests/model/test_lean.py`` compares them). The simulator and the calibration fit,
+which run in their own processes, import scipy's modules themselves.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+import scipy.special as special
+
+# Rounds of the vectorised peak selection before the rest is decided one by one.
+_VECTOR_ROUNDS = 8
+
+
+def chi2_ppf(q: float, dof: float) -> float:
+    """Quantile ``q`` of the chi-square distribution with ``dof`` degrees of freedom."""
+    return float(2 * special.gammaincinv(dof / 2, q))
+
+
+def chi2_logsf(x: npt.ArrayLike, dof: float) -> np.ndarray:
+    """Natural log of the chi-square survival function: from the upper tail above the
+    median, from the lower one below it (the accurate side of each)."""
+    x = np.asarray(x, dtype=np.float64)
+    median = chi2_ppf(0.5, dof)
+    with np.errstate(divide="ignore"):
+        return np.where(
+            x > median, np.log(special.chdtrc(dof, x)), np.log1p(-special.chdtr(dof, x))
+        )
+
+
+def norm_sf(z: float) -> float:
+    """Upper tail of the standard normal distribution."""
+    return float(special.ndtr(-z))
+
+
+def norm_isf(p: float) -> float:
+    """The standard normal quantile whose upper tail is ``p``."""
+    return float(-special.ndtri(p))
+
+
+def hann_periodic(n: int) -> np.ndarray:
+    """The periodic (DFT-even) Hann window of length ``n``: ``hann(n, sym=False)``."""
+    if n <= 1:
+        return np.ones(n)
+    fac = np.linspace(-np.pi, np.pi, n + 1)
+    w = np.zeros(n + 1)
+    w += 0.5 * np.cos(0 * fac)
+    w += 0.5 * np.cos(fac)
+    return w[:-1]
+
+
+def local_maxima(x: np.ndarray) -> np.ndarray:
+    """Indices of the local maxima of ``x``; a flat top counts once, at its middle.
+
+    A sample (or a run of equal samples) is a maximum when both neighbours are lower;
+    the first and last samples never are.
+    """
+    x = np.asarray(x)
+    if x.size < 3:
+        return np.empty(0, dtype=np.intp)
+    rise = x[1:] > x[:-1]
+    if np.all(x[1:] != x[:-1]):  # no flat run: the common case, without the run table
+        return np.flatnonzero(rise[:-1] & ~rise[1:]) + 1
+    starts = np.flatnonzero(np.r_[True, x[1:] != x[:-1]])
+    ends = np.r_[starts[1:] - 1, x.size - 1]
+    v = x[starts]
+    top = np.r_[False, (v[1:-1] > v[:-2]) & (v[1:-1] > v[2:]), False]
+    return np.asarray((starts[top] + ends[top]) // 2, dtype=np.intp)
+
+
+def _window_max(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """``max(values[lo[i]:hi[i]])`` for every ``i`` (non-empty windows), by a sparse table."""
+    width = hi - lo
+    levels = max(int(np.max(width)).bit_length(), 1)
+    table = np.full((levels, values.size), np.iinfo(values.dtype).min, dtype=values.dtype)
+    table[0] = values
+    for k in range(1, levels):
+        step = 1 << (k - 1)
+        np.maximum(table[k - 1, :-step], table[k - 1, step:], out=table[k, :-step])
+    level = np.floor(np.log2(width)).astype(np.intp)
+    return np.maximum(table[level, lo], table[level, hi - (1 << level)])
+
+
+def find_peaks(x: np.ndarray, *, distance: float) -> np.ndarray:
+    """The local maxima of ``x`` at least ``distance`` samples apart, higher ones first.
+
+    The greedy rule of ``scipy.signal.find_peaks``: peaks are taken from the highest
+    down (ties in ``np.argsort`` order), each removing the lower peaks closer than
+    ``distance``. A peak that is the highest of the undecided ones within its reach is
+    kept by that rule, and removes its neighbours: a few vectorised rounds of that
+    decide almost every peak; the rest, typically none, are decided one by one.
+    """
+    if distance < 1:
+        raise ValueError(f"distance must be >= 1, got {distance}")
+    x = np.asarray(x)
+    peaks = local_maxima(x)
+    if peaks.size < 2:
+        return peaks
+    reach = math.ceil(distance)
+    rank = np.empty(peaks.size, dtype=np.intp)
+    rank[np.argsort(x[peaks].astype(np.float64))] = np.arange(peaks.size)
+    keep = np.zeros(peaks.size, dtype=bool)
+    open_ = np.ones(peaks.size, dtype=bool)
+    for _ in range(_VECTOR_ROUNDS):
+        idx = np.flatnonzero(open_)
+        if idx.size == 0:
+            return peaks[keep]
+        at = peaks[idx]
+        lo = np.searchsorted(at, at - reach, side="right")
+        hi = np.searchsorted(at, at + reach, side="left")
+        won = _window_max(rank[idx], lo, hi) == rank[idx]
+        keep[idx[won]] = True
+        # every open peak within reach of a kept one is lower: it goes
+        cover = np.bincount(lo[won], minlength=idx.size + 1) - np.bincount(
+            hi[won], minlength=idx.size + 1
+        )
+        open_[idx[np.cumsum(cover[:-1]) > 0]] = False
+    for j in sorted(np.flatnonzero(open_), key=lambda j: -rank[j]):
+        if not open_[j]:
+            continue
+        keep[j] = True
+        open_[np.abs(peaks - peaks[j]) < reach] = False
+    return peaks[keep]
