@@ -4,10 +4,10 @@ Importing ``scipy.signal`` or ``scipy.stats`` loads about 45 MiB of modules (sta
 optimize, linalg, interpolate, sparse) into the server and every diagnosis worker, for
 a window, a peak picker and four distribution functions. These evaluate the same
 expressions as scipy (``scipy.stats.chi2`` and ``norm`` at loc 0, scale 1;
-``scipy.signal.windows.hann``; ``scipy.signal.find_peaks`` with ``distance``) on
-``scipy.special`` and numpy, so the results are the same to the bit
-(``tests/model/test_lean.py`` compares them). The simulator and the calibration fit,
-which run in their own processes, import scipy's modules themselves.
+``scipy.signal.windows.hann``, ``hilbert`` and ``find_peaks`` with ``distance``) on
+``scipy.special``, ``scipy.fft`` and numpy, so the results are the same to the bit
+(``tests/model/test_lean.py`` compares them). The signature-library build and the
+calibration fit, which run in processes of their own, import scipy's modules there.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 import numpy.typing as npt
+import scipy.fft as sfft
 import scipy.special as special
 
 # Rounds of the vectorised peak selection before the rest is decided one by one.
@@ -57,6 +58,22 @@ def hann_periodic(n: int) -> np.ndarray:
     w += 0.5 * np.cos(0 * fac)
     w += 0.5 * np.cos(fac)
     return w[:-1]
+
+
+def analytic_signal(x: np.ndarray) -> np.ndarray:
+    """The analytic signal of a real 1-D ``x`` (``scipy.signal.hilbert``): its FFT with
+    the negative frequencies zeroed and the positive ones doubled, transformed back."""
+    n = x.shape[-1]
+    if n <= 0:
+        raise ValueError("x must not be empty")
+    spectrum = sfft.fft(x, n)
+    if n % 2 == 0:
+        spectrum[1 : n // 2] *= 2.0
+        spectrum[n // 2 + 1 : n] = 0.0
+    else:
+        spectrum[1 : (n + 1) // 2] *= 2.0
+        spectrum[(n + 1) // 2 : n] = 0.0
+    return np.asarray(sfft.ifft(spectrum))
 
 
 def local_maxima(x: np.ndarray) -> np.ndarray:

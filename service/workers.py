@@ -25,7 +25,8 @@ A worker reads the record's blob itself (only the path is pickled) and reaches t
 signature libraries through its own engine on the service's database. A library it does
 not find is built in a process forked from the worker for that diagnosis, so numba never
 stays resident; it is committed as soon as it is built, with ``INSERT ... ON CONFLICT DO
-NOTHING``, so two workers that build the same one store it once. A worker exits within a
+NOTHING``, so two workers that build the same one store it once. A simulation request
+runs the same way (``call_isolated``), in a process of its own. A worker exits within a
 second of its parent: no orphan outlives a killed server.
 """
 
@@ -163,21 +164,38 @@ def _diagnose_blob(task: DiagnosisTask) -> ModelDiagnosis:
             # when it exits (a worker may fork: its only other Python thread is the
             # parent watch). The library is stored: the next diagnosis finds it.
             assert _worker_engine is not None
-            with ProcessPoolExecutor(
-                max_workers=1,
-                mp_context=multiprocessing.get_context("fork"),
+            url = _worker_engine.url.render_as_string(hide_password=False)
+            return _in_child(
+                _diagnose_building,
+                task,
+                what="building the signature library for this diagnosis",
                 initializer=_init_worker,
-                initargs=(_worker_engine.url.render_as_string(hide_password=False),),
-            ) as builder:
-                try:
-                    return builder.submit(_diagnose_building, task).result()
-                except BrokenProcessPool as exc:
-                    raise WorkerFailed(
-                        "the process building the signature library for this diagnosis "
-                        "died (killed, or out of memory); retry the request"
-                    ) from exc
+                initargs=(url,),
+            )
     finally:
         give_back_memory()
+
+
+def _in_child(
+    fn: Callable[..., T],
+    *args: Any,
+    what: str,
+    initializer: Callable[..., None] | None = None,
+    initargs: tuple[Any, ...] = (),
+) -> T:
+    """``fn(*args)`` in a one-shot process forked from this one; what it loads goes with it."""
+    with ProcessPoolExecutor(
+        max_workers=1,
+        mp_context=multiprocessing.get_context("fork"),
+        initializer=initializer,
+        initargs=initargs,
+    ) as child:
+        try:
+            return child.submit(fn, *args).result()
+        except BrokenProcessPool as exc:
+            raise WorkerFailed(
+                f"the process {what} died (killed, or out of memory); retry the request"
+            ) from exc
 
 
 def _call(fn: Callable[..., T], args: tuple[Any, ...], kwargs: dict[str, Any]) -> T:
@@ -185,6 +203,10 @@ def _call(fn: Callable[..., T], args: tuple[Any, ...], kwargs: dict[str, Any]) -
         return fn(*args, **kwargs)
     finally:
         give_back_memory()
+
+
+def _call_isolated(fn: Callable[..., T], args: tuple[Any, ...], kwargs: dict[str, Any]) -> T:
+    return _in_child(_call, fn, args, kwargs, what="running this task")
 
 
 def _ready() -> int:
@@ -280,6 +302,14 @@ class WorkerPool:
         """``fn(*args, **kwargs)`` in a worker (``fn`` and its arguments must pickle)."""
         return self._result(_call, fn, args, kwargs)
 
+    def call_isolated(self, fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+        """``fn(*args, **kwargs)`` in a process forked from a worker for this call alone.
+
+        For a task that loads what a worker should not keep (the simulator, numba,
+        scipy's signal toolbox: some 110 MiB): it leaves with that process.
+        """
+        return self._result(_call_isolated, fn, args, kwargs)
+
     def pids(self) -> list[int]:
         """The worker processes' ids (for tests and operators)."""
         executor = self._executor
@@ -299,3 +329,11 @@ def run_call(pool: WorkerPool | None, fn: Callable[..., T], *args: Any, **kwargs
     if pool is None:
         return fn(*args, **kwargs)
     return pool.call(fn, *args, **kwargs)
+
+
+def run_isolated(pool: WorkerPool | None, fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+    """``fn(*args, **kwargs)`` in a one-shot process forked from a worker of ``pool``, or
+    here when there is no pool."""
+    if pool is None:
+        return fn(*args, **kwargs)
+    return pool.call_isolated(fn, *args, **kwargs)

@@ -22,102 +22,43 @@ simulate
     ``Defect``, ``SimulationCase``, ``SimulationResult``; ``simulate_response`` and
     ``simulate_batch`` (the driver: step size, equilibrium start, transient removal),
     and ``summarize_simulation`` (the figures the CLI prints).
-
-``contact``, ``dynamics`` and ``simulate`` load scipy's optimiser and signal toolbox,
-which the diagnosis never calls: their names are imported from here on first use
-(PEP 562), so a process that only reads geometries and fault frequencies (the server,
-the diagnosis workers) does not carry them.
 """
 
-import importlib
-from typing import TYPE_CHECKING, Any
-
 from model.bearing.catalogue import CATALOGUE, get_bearing
+from model.bearing.contact import (
+    LoadDistribution,
+    RaceContact,
+    ball_contact_forces,
+    contact_ellipticity,
+    dimensionless_deformation,
+    harris_load_deflection_factor,
+    load_deflection_factor,
+    race_contact,
+    radial_stiffness,
+    series_load_deflection_factor,
+    static_load_distribution,
+)
+from model.bearing.dynamics import (
+    DynamicsParameters,
+    ball_angles,
+    defect_gap,
+    equations_of_motion,
+    integrate_batch,
+)
 from model.bearing.geometry import BearingGeometry
 from model.bearing.kinematics import FaultFrequencies, fault_frequencies, fault_orders
 from model.bearing.rating import static_load_rating_n
-
-if TYPE_CHECKING:
-    from model.bearing.contact import (
-        LoadDistribution,
-        RaceContact,
-        ball_contact_forces,
-        contact_ellipticity,
-        dimensionless_deformation,
-        harris_load_deflection_factor,
-        load_deflection_factor,
-        race_contact,
-        radial_stiffness,
-        series_load_deflection_factor,
-        static_load_distribution,
-    )
-    from model.bearing.dynamics import (
-        DynamicsParameters,
-        ball_angles,
-        defect_gap,
-        equations_of_motion,
-        integrate_batch,
-    )
-    from model.bearing.simulate import (
-        Defect,
-        SimulationCase,
-        SimulationResult,
-        dynamics_parameters,
-        effective_defect_depth,
-        line_amplitude,
-        simulate_batch,
-        simulate_response,
-        summarize_simulation,
-    )
-
-_LAZY = {
-    "contact": (
-        "LoadDistribution",
-        "RaceContact",
-        "ball_contact_forces",
-        "contact_ellipticity",
-        "dimensionless_deformation",
-        "harris_load_deflection_factor",
-        "load_deflection_factor",
-        "race_contact",
-        "radial_stiffness",
-        "series_load_deflection_factor",
-        "static_load_distribution",
-    ),
-    "dynamics": (
-        "DynamicsParameters",
-        "ball_angles",
-        "defect_gap",
-        "equations_of_motion",
-        "integrate_batch",
-    ),
-    "simulate": (
-        "Defect",
-        "SimulationCase",
-        "SimulationResult",
-        "dynamics_parameters",
-        "effective_defect_depth",
-        "line_amplitude",
-        "simulate_batch",
-        "simulate_response",
-        "summarize_simulation",
-    ),
-}
-_MODULE_OF = {name: module for module, names in _LAZY.items() for name in names}
-
-
-def __getattr__(name: str) -> Any:
-    module = _MODULE_OF.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_MODULE_OF))
-
+from model.bearing.simulate import (
+    Defect,
+    SimulationCase,
+    SimulationResult,
+    dynamics_parameters,
+    effective_defect_depth,
+    line_amplitude,
+    simulate_batch,
+    simulate_response,
+    summarize_simulation,
+)
 
 __all__ = [
     "CATALOGUE",

@@ -34,7 +34,7 @@ from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy import optimize, special
+from scipy import special
 
 from model import _validate as check
 from model.bearing.geometry import BearingGeometry
@@ -117,7 +117,9 @@ def contact_ellipticity(curvature_difference: float) -> float:
         raise ParameterError(
             f"curvature_difference too close to 1 for a point contact, got {curvature_difference!r}"
         )
-    log_kappa = optimize.brentq(
+    from scipy.optimize import brentq  # here: the diagnosis never solves a contact
+
+    log_kappa = brentq(
         lambda u: _curvature_difference_of(math.exp(u)) - f_rho, low, high, xtol=1e-14
     )
     return math.exp(log_kappa)
@@ -392,7 +394,9 @@ def _solve_equilibrium(
         if residual(high, 0.0)[0] > 0.0:
             break
         high *= 2.0
-    x = optimize.brentq(lambda u: residual(u, 0.0)[0], 0.0, high, xtol=1e-18, rtol=1e-13)
+    from scipy.optimize import brentq  # here: the diagnosis never solves a contact
+
+    x = brentq(lambda u: residual(u, 0.0)[0], 0.0, high, xtol=1e-18, rtol=1e-13)
     y = 0.0
     for _ in range(100):
         miss = residual(x, y)

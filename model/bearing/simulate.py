@@ -37,9 +37,9 @@ from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
 
 from model import _validate as check
+from model._lean import analytic_signal, local_maxima
 from model.bearing.contact import load_deflection_factor, static_load_distribution
 from model.bearing.dynamics import (
     DEFECT_BALL,
@@ -563,7 +563,7 @@ def line_amplitude(
 def _strongest_lines(spectrum: Spectrum, n_lines: int, max_hz: float) -> list[dict[str, float]]:
     keep = (spectrum.frequency_hz > 0.0) & (spectrum.frequency_hz <= max_hz)
     freqs, amps = spectrum.frequency_hz[keep], spectrum.amplitude[keep]
-    peaks, _ = signal.find_peaks(amps)
+    peaks = local_maxima(amps)
     order = peaks[np.argsort(amps[peaks])[::-1][:n_lines]]
     return [{"frequency_hz": float(freqs[i]), "amplitude": float(amps[i])} for i in order]
 
@@ -613,7 +613,7 @@ def summarize_simulation(
     env_max = check.positive("envelope_max_hz", envelope_max_hz)
     acc = result.acceleration_x
     spectrum = amplitude_spectrum(acc, fs_hz=result.fs_hz)
-    envelope = amplitude_spectrum(np.abs(signal.hilbert(acc - acc.mean())), fs_hz=result.fs_hz)
+    envelope = amplitude_spectrum(np.abs(analytic_signal(acc - acc.mean())), fs_hz=result.fs_hz)
     freqs = fault_frequencies(geometry, shaft_speed_hz=result.case.shaft_speed_hz)
     case = result.case
     defect = None

@@ -5,11 +5,19 @@ from __future__ import annotations
 import io
 import math
 import uuid
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from sqlalchemy.orm import Session
 
+from model.bearing import (
+    BearingGeometry,
+    Defect,
+    SimulationCase,
+    simulate_response,
+    summarize_simulation,
+)
+from model.bearing.simulate import PATIL_STEP_DEG
 from model.errors import ModelError, ParameterError
 from service.bearings.service import resolve_bearing
 from service.config import Settings
@@ -19,10 +27,7 @@ from service.ingest import ingest_record
 from service.records.schemas import RecordMetadata
 from service.records.upload import Upload
 from service.simulations.schemas import SimulationRead, SimulationRequest
-from service.workers import WorkerPool, run_call
-
-if TYPE_CHECKING:
-    from model.bearing import SimulationResult
+from service.workers import WorkerPool, run_isolated
 
 # The simulator's default start-up transient is at most this long (see simulate_batch).
 _MAX_TRANSIENT_S = 1.0
@@ -37,35 +42,24 @@ def run_simulation(
     pool: WorkerPool | None,
     queue: DiagnosisQueue | None = None,
 ) -> SimulationRead:
-    """Simulate the case of ``request`` (in a worker of ``pool``, which loads numba); with
-    ``store``, keep it as a record and diagnose it."""
-    # The simulator (and the scipy toolboxes it loads) comes into this process with the
-    # first simulation request, not at start: the service's diagnoses never need it.
-    from model.bearing import Defect, SimulationCase, simulate_response, summarize_simulation
-
+    """Simulate the case of ``request`` (in a process forked from a worker of ``pool``);
+    with ``store``, keep it as a record and diagnose it."""
     _check_bounds(request, settings)
     geometry = resolve_bearing(session, org_id, request.bearing).geometry
-    defect = None
-    if request.defect != "none" and request.size_mm is not None:
-        defect = Defect(
-            race=request.defect,
-            length_m=request.size_mm * 1e-3,
-            depth_m=request.depth_mm * 1e-3,
-            position_rad=math.radians(request.position_deg),
-        )
     try:
-        case = SimulationCase(
-            shaft_speed_hz=request.rpm / 60.0, load_n=request.load_n, defect=defect
-        )
-        result = run_call(
+        acceleration, fs_hz, summary = run_isolated(
             pool,
-            simulate_response,
+            simulate_case,
             geometry,
-            case,
+            rpm=request.rpm,
+            load_n=request.load_n,
+            defect=request.defect,
+            size_mm=request.size_mm,
+            depth_mm=request.depth_mm,
+            position_deg=request.position_deg,
             duration_s=request.duration_s,
             fs_hz=request.fs_hz,
         )
-        summary = summarize_simulation(result, geometry)
     except ParameterError as exc:
         raise Unprocessable(f"invalid simulation: {exc}") from exc
     except ModelError as exc:
@@ -73,14 +67,52 @@ def run_simulation(
     if not request.store:
         return SimulationRead(summary=summary, record_id=None, measured_at=None, diagnosis=None)
     return _store(
-        session, org_id, request, result, summary, settings=settings, pool=pool, queue=queue
+        session,
+        org_id,
+        request,
+        acceleration,
+        fs_hz,
+        summary,
+        settings=settings,
+        pool=pool,
+        queue=queue,
     )
+
+
+def simulate_case(
+    geometry: BearingGeometry,
+    *,
+    rpm: float,
+    load_n: float,
+    defect: str,
+    size_mm: float | None,
+    depth_mm: float,
+    position_deg: float,
+    duration_s: float,
+    fs_hz: float,
+) -> tuple[np.ndarray, float, dict[str, Any]]:
+    """One case simulated and summarised: the acceleration along the load (float64,
+    m/s^2), its sampling rate and ``summarize_simulation``'s summary.
+
+    With a worker pool this runs in a process of its own (``run_isolated``): numba and
+    the simulator's compiled kernel, some 70 MiB, leave with it.
+    """
+    fault = None
+    if defect != "none" and size_mm is not None:
+        fault = Defect(
+            race=defect,  # type: ignore[arg-type]
+            length_m=size_mm * 1e-3,
+            depth_m=depth_mm * 1e-3,
+            position_rad=math.radians(position_deg),
+        )
+    case = SimulationCase(shaft_speed_hz=rpm / 60.0, load_n=load_n, defect=fault)
+    result = simulate_response(geometry, case, duration_s=duration_s, fs_hz=fs_hz)
+    acceleration = np.asarray(result.acceleration_x, dtype=np.float64)
+    return acceleration, float(result.fs_hz), summarize_simulation(result, geometry)
 
 
 def rk4_steps(request: SimulationRequest) -> int:
     """Upper bound of the RK4 steps the simulator takes for ``request`` (its cost)."""
-    from model.bearing.simulate import PATIL_STEP_DEG
-
     shaft_hz = request.rpm / 60.0
     step_s = math.radians(PATIL_STEP_DEG) / (2.0 * math.pi * shaft_hz)
     per_sample = max(1, math.ceil((1.0 / request.fs_hz) / step_s))
@@ -109,7 +141,8 @@ def _store(
     session: Session,
     org_id: uuid.UUID,
     request: SimulationRequest,
-    result: SimulationResult,
+    acceleration: np.ndarray,
+    fs_hz: float,
     summary: dict[str, Any],
     *,
     settings: Settings,
@@ -118,7 +151,7 @@ def _store(
 ) -> SimulationRead:
     # the ordinary ingest path: the same checks, durable storage and diagnosis as a POST
     buffer = io.BytesIO()
-    np.save(buffer, np.asarray(result.acceleration_x, dtype=np.float64), allow_pickle=False)
+    np.save(buffer, acceleration, allow_pickle=False)
     n_bytes = buffer.tell()
     buffer.seek(0)
     upload = Upload(
@@ -127,7 +160,7 @@ def _store(
     metadata = RecordMetadata(
         point_id=request.point_id,
         bearing=None if request.point_id is not None else request.bearing,
-        fs_hz=result.fs_hz,
+        fs_hz=fs_hz,
         rpm=request.rpm,
         load_n=request.load_n,
         measured_at=request.measured_at,

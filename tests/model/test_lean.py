@@ -27,6 +27,12 @@ def test_chi2_and_norm_are_scipys(dof: float) -> None:
         assert _lean.norm_isf(p) == sstats.norm.isf(p)
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 255, 256, 1001])
+def test_analytic_signal_is_scipys_hilbert(n: int) -> None:
+    x = np.random.default_rng(n).normal(size=n)
+    assert np.array_equal(_lean.analytic_signal(x), ssig.hilbert(x))
+
+
 def _signals(rng: np.random.Generator):
     for trial in range(1200):
         n = int(rng.integers(0, 300))

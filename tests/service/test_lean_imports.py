@@ -11,7 +11,7 @@ import sys
 import textwrap
 
 # ~65 MiB (numba: only to simulate), ~30 MiB (matplotlib: the PNG route), h5py (MAT v7.3);
-# ~45 MiB (scipy.signal, scipy.stats and scipy.optimize: the simulator and the fit only)
+# ~45 MiB (scipy.signal, scipy.stats and scipy.optimize: the library build and the fit)
 _LAZY = (
     "numba",
     "matplotlib",
@@ -19,7 +19,7 @@ _LAZY = (
     "scipy.signal",
     "scipy.stats",
     "scipy.optimize",
-    "model.bearing.simulate",
+    "model.diagnosis.signatures.simulate",
 )
 
 

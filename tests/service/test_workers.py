@@ -213,7 +213,11 @@ def _maps_numba(pid: int) -> bool:
     return "numba" in Path(f"/proc/{pid}/maps").read_text()
 
 
-def test_live_server_forks_its_workers_and_only_they_load_numba(live_kind: str) -> None:
+def _maps_scipy_signal(pid: int) -> bool:
+    return "scipy/signal" in Path(f"/proc/{pid}/maps").read_text()
+
+
+def test_live_server_forks_its_workers_and_keeps_numba_out_of_all(live_kind: str) -> None:
     with running_server(live_kind, env={"BCM_DIAGNOSIS_WORKERS": "2"}) as server:
         key = server.create_key("acme")
         # forked from the server itself: no forkserver (nor resource tracker) between
@@ -245,8 +249,11 @@ def test_live_server_forks_its_workers_and_only_they_load_numba(live_kind: str) 
             uploaded = upload_record(client, key, record_samples(1, duration_s=2.0))
             assert uploaded.status_code == 201, uploaded.text
             assert uploaded.json()["diagnosis_status"] == "done"
-        assert not _maps_numba(server.pid)
-        assert any(_maps_numba(worker.pid) for worker in workers)
+            # the simulation ran in a process of its own: the simulator, numba and
+            # scipy's signal toolbox left with it
+            assert psutil.Process(server.pid).children(recursive=True) == workers
+            for pid in [server.pid, *(w.pid for w in workers)]:
+                assert not _maps_numba(pid) and not _maps_scipy_signal(pid), pid
 
 
 def test_live_server_workers_exit_when_the_server_is_killed(live_kind: str) -> None:
