@@ -142,9 +142,14 @@ def find_peaks(x: np.ndarray, *, distance: float) -> np.ndarray:
             hi[won], minlength=idx.size + 1
         )
         open_[idx[np.cumsum(cover[:-1]) > 0]] = False
-    for j in sorted(np.flatnonzero(open_), key=lambda j: -rank[j]):
-        if not open_[j]:
-            continue
-        keep[j] = True
-        open_[np.abs(peaks - peaks[j]) < reach] = False
+    rest = np.flatnonzero(open_)
+    if rest.size:
+        # long chains of rising peaks within reach: the greedy rule itself, highest first
+        lo = np.searchsorted(peaks, peaks[rest] - reach, side="right").tolist()
+        hi = np.searchsorted(peaks, peaks[rest] + reach, side="left").tolist()
+        for i in np.argsort(-rank[rest], kind="stable").tolist():
+            j = int(rest[i])
+            if open_[j]:
+                keep[j] = True
+                open_[lo[i] : hi[i]] = False
     return peaks[keep]

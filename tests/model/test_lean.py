@@ -67,6 +67,16 @@ def test_find_peaks_on_a_long_envelope() -> None:
         assert np.array_equal(_lean.find_peaks(x, distance=distance), expected)
 
 
+def test_find_peaks_on_a_rising_staircase_of_peaks() -> None:
+    # every peak is higher than the one before and within reach of it: the vectorised
+    # rounds decide only a few, the rest is the greedy rule one peak at a time
+    n = 60_000
+    x = np.arange(n) * 1e-3 + np.tile([0.0, 1.0, 0.0], n // 3)
+    expected = ssig.find_peaks(x, distance=300)[0]
+    assert expected.size > 100
+    assert np.array_equal(_lean.find_peaks(x, distance=300), expected)
+
+
 def test_find_peaks_rejects_a_distance_below_one() -> None:
     with pytest.raises(ValueError, match="distance"):
         _lean.find_peaks(np.zeros(10), distance=0.5)
