@@ -363,3 +363,31 @@ def test_two_live_servers_on_one_database_share_the_queue_without_double_work(
     # both replicas took work: a claim names host:pid:token of its process
     holders = {claimed_by.rsplit(":", 1)[0] for _, _, claimed_by in jobs}
     assert holders == {f"{socket.gethostname()}:{r.pid}" for r in replicas}, holders
+
+
+# --- a task in a process of its own ----------------------------------------------------
+
+
+@pytest.fixture
+def bare_pool(tmp_path: Path) -> Iterator[Any]:
+    from service.workers import WorkerPool
+
+    pool = WorkerPool(workers=1, database_url=f"sqlite:///{tmp_path}/pool.db")
+    pool.start()
+    yield pool
+    pool.shutdown()
+
+
+def test_an_isolated_call_runs_in_a_child_of_a_worker_that_survives_its_death(
+    bare_pool: Any,
+) -> None:
+    from service.workers import WorkerFailed
+
+    (worker,) = bare_pool.pids()
+    child = bare_pool.call_isolated(os.getpid)
+    assert child not in (worker, os.getpid())
+    # the child dies: the call fails as a worker death does, and the worker goes on
+    with pytest.raises(WorkerFailed, match="died"):
+        bare_pool.call_isolated(os._exit, 3)
+    assert bare_pool.pids() == [worker]
+    assert bare_pool.call(os.getpid) == worker
