@@ -305,8 +305,8 @@ class WorkerPool:
     def call_isolated(self, fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
         """``fn(*args, **kwargs)`` in a process forked from a worker for this call alone.
 
-        For a task that loads what a worker should not keep (the simulator, numba,
-        scipy's signal toolbox: some 110 MiB): it leaves with that process.
+        For a task that loads what a worker should not keep (numba and the compiled
+        simulator: some 70 MiB): it leaves with that process.
         """
         return self._result(_call_isolated, fn, args, kwargs)
 

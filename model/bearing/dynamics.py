@@ -394,6 +394,15 @@ def _lanes_accel(xs, vxs, ys, vys, contact, cj, sj, hit, dip, work, ax, ay):
         ay[c] = (-damping[c] * vys[c] - fy[c]) / mass[c]
 
 
+def _lanes_start(t_step, h, params, lanes, mode, cage, psi):
+    # The exact frame at step t_step: the shared cage's (from the first lane) and each
+    # lane's defect phase, as _frame gives them.
+    first = lanes[0]
+    cage[0], cage[1], psi[0] = _frame(t_step * h[0], params[first], mode[0])
+    for c in range(1, lanes.shape[0]):
+        psi[c] = _frame(t_step * h[c], params[lanes[c]], mode[c])[2]
+
+
 def _lanes_advance(cage, psi0, turn, cage_out, psi1):
     # _advance of the shared cage and of every lane's defect phase, written out so
     # that it vectorizes.
@@ -501,9 +510,7 @@ def _lanes_kernel(lanes, params, modes, n_balls, state0, dt, n_sub, n_skip, out)
     turn = (math.cos(cage_turn), math.sin(cage_turn), dpsi, period)
     zero = np.zeros(n_lanes)
     spare = (np.empty(n_lanes), np.empty(n_lanes))  # velocities a stage copies, unused
-    s_cage[0], s_cage[1], sp[0] = _frame(0.0, params[first], mode[0])
-    for c in range(1, n_lanes):
-        sp[c] = _frame(0.0, params[lanes[c]], mode[c])[2]
+    _lanes_start(0, h, params, lanes, mode, s_cage, sp)
     _lanes_stage(state, zero, (zero, zero, zero, zero), stage, spare)
     _lanes_frame(s_cage, sp, defect, cos_off, sin_off, end_cj, end_sj, end_hit, end_dip)
     _lanes_accel(xs, vxs, ys, vys, contact, end_cj, end_sj, end_hit, end_dip, work, ax, ay)
@@ -522,9 +529,7 @@ def _lanes_kernel(lanes, params, modes, n_balls, state0, dt, n_sub, n_skip, out)
         if step >= total:
             break
         if step % sub == 0:
-            s_cage[0], s_cage[1], sp[0] = _frame(step * h[0], params[first], mode[0])
-            for c in range(1, n_lanes):
-                sp[c] = _frame(step * h[c], params[lanes[c]], mode[c])[2]
+            _lanes_start(step, h, params, lanes, mode, s_cage, sp)
         _lanes_advance(s_cage, sp, turn, m_cage, mp)
         _lanes_advance(m_cage, mp, turn, e_cage, ep)
         _lanes_frame(m_cage, mp, defect, cos_off, sin_off, mid_cj, mid_sj, mid_hit, mid_dip)
@@ -558,6 +563,7 @@ _JIT_OPTIONS: dict[str, dict[str, Any]] = {
     "_acceleration": {"cache": True, "inline": "always"},
     "_slope": {"cache": True, "inline": "always"},
     "_integrate_kernel": {"cache": True, "nogil": True},
+    "_lanes_start": {"cache": True, "inline": "always"},
     "_lanes_advance": {"cache": True, "inline": "always"},
     "_lanes_stage": {"cache": True, "inline": "always"},
     "_lanes_frame": {"cache": True, "inline": "always"},

@@ -392,7 +392,7 @@ def _weigh(scan: BandScan, specs: tuple[FamilySpec, ...], fr: float, tol: float)
     """Each family's significance over all searches, and why a significant one is weak."""
     n_searches = len(specs)  # Bonferroni over the families as well
     evidence = scan.evidence
-    sig = {f: max(-(ev.log10_p + math.log10(n_searches)), 0.0) for f, ev in evidence.items()}
+    sig = {f: max(_significance(ev.log10_p, n_searches), 0.0) for f, ev in evidence.items()}
     weak: dict[str, str] = {}
     decoy_p: dict[str, float] = {}
     for family, ev in evidence.items():
@@ -420,6 +420,12 @@ def _weigh(scan: BandScan, specs: tuple[FamilySpec, ...], fr: float, tol: float)
     return _View(sig=sig, weak=weak, decoy_p=decoy_p)
 
 
+def _significance(log10_p: float, n_searches: int) -> float:
+    """``-log10`` of a family's p-value after the Bonferroni over the ``n_searches``
+    families searched: the scale of ``significance``."""
+    return -(log10_p + math.log10(n_searches))
+
+
 def _weakness(ev: FamilyEvidence, n_searches: int) -> str | None:
     """Why a significant family cannot be called on its own lines, or None.
 
@@ -427,9 +433,9 @@ def _weakness(ev: FamilyEvidence, n_searches: int) -> str | None:
     without their carriers (``carrier_log10_p`` at ``ROBUST_P``).
     """
     robust = -math.log10(ROBUST_P)
-    if -(robust_log10_p(ev) + math.log10(n_searches)) < robust:
+    if _significance(robust_log10_p(ev), n_searches) < robust:
         return "significant only through one line"
-    if -(carrier_log10_p(ev) + math.log10(n_searches)) < robust:
+    if _significance(carrier_log10_p(ev), n_searches) < robust:
         return (
             "sidebands stand out without their carriers "
             "(machine lines at +/- the modulation, not that defect's signature)"
@@ -501,7 +507,7 @@ def _race_comb_explaining_ball(
     if not explained.any():
         return None
     log10_p = log10_p_at(ball, float(np.where(explained, 1.0, ratios).sum()))
-    if -(log10_p + math.log10(n_searches)) >= threshold:
+    if _significance(log10_p, n_searches) >= threshold:
         return None
     return max(by, key=lambda k: by[k])
 
@@ -521,7 +527,7 @@ def _sidebands_stand_out(ev: FamilyEvidence, n_searches: int) -> bool:
     """Whether a modulated family's sidebands are significant on their own (``ROBUST_P``)."""
     if ev.modulation_hz <= 0.0:
         return False
-    return -(sideband_log10_p(ev) + math.log10(n_searches)) >= -math.log10(ROBUST_P)
+    return _significance(sideband_log10_p(ev), n_searches) >= -math.log10(ROBUST_P)
 
 
 def _by_modulation(a: FamilyEvidence, b: FamilyEvidence, n_searches: int) -> str | None:

@@ -749,7 +749,7 @@ def _terms_by_harmonic(ev: FamilyEvidence) -> np.ndarray | None:
 def _terms_log10_p(ev: FamilyEvidence, scores: np.ndarray) -> float:
     """``log10_p`` of some of the comb's terms alone: their own noise law
     (``Gamma(size, 1)``), the search correction of ``ev.log10_p``."""
-    scores = np.ascontiguousarray(scores).ravel()
+    scores = np.ravel(scores)
     correction = ev.log10_p * np.log(10.0) - gamma_logsf(ev.statistic, float(ev.n_terms), 1.0)
     log_sf = gamma_logsf(float(scores.sum()), float(scores.size), 1.0)
     return float(min(0.0, (log_sf + correction) / np.log(10.0)))
