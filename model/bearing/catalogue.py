@@ -141,22 +141,36 @@ def get_bearing(name: str, *, prefix: bool = True) -> BearingGeometry:
         If ``name`` is not a string, names no catalogue bearing, or is the prefix of
         several.
     """
+    return match_name(name, CATALOGUE, prefix=prefix)
+
+
+def match_name(
+    name: str, table: Mapping[str, BearingGeometry], *, prefix: bool = True
+) -> BearingGeometry:
+    """The bearing of ``table`` that ``name`` names, by the rule of :func:`get_bearing`.
+
+    Exactly, then ignoring case and blanks, then (``prefix``) as the unique prefix of one
+    key; a dataset's ``bearings.csv`` rows are looked up the same way as the catalogue.
+
+    Raises
+    ------
+    ParameterError
+        If ``name`` is not a string, names no key of ``table``, or is the prefix of several.
+    """
     if not isinstance(name, str):
         raise ParameterError(f"name must be a str, got {name!r}")
-    if name in CATALOGUE:
-        return CATALOGUE[name]
+    if name in table:
+        return table[name]
     wanted = _squash(name)
-    exact = [g for key, g in CATALOGUE.items() if _squash(key) == wanted]
+    exact = [g for key, g in table.items() if _squash(key) == wanted]
     if exact:
         return exact[0]
-    prefixed = sorted(
-        key for key in CATALOGUE if prefix and wanted and _squash(key).startswith(wanted)
-    )
+    prefixed = sorted(key for key in table if prefix and wanted and _squash(key).startswith(wanted))
     if len(prefixed) == 1:
-        return CATALOGUE[prefixed[0]]
+        return table[prefixed[0]]
     if prefixed:
         raise ParameterError(f"{name!r} matches several bearings ({'; '.join(prefixed)})")
-    raise ParameterError(f"unknown bearing {name!r}; known: {'; '.join(sorted(CATALOGUE))}")
+    raise ParameterError(f"unknown bearing {name!r}; known: {'; '.join(sorted(table))}")
 
 
 def _squash(name: str) -> str:

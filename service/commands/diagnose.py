@@ -67,6 +67,8 @@ def _geometry(args: argparse.Namespace) -> BearingGeometry:
     import math
 
     from model.bearing import BearingGeometry
+    from model.bearing.catalogue import match_name
+    from model.errors import ParameterError
     from service.evaluation.dataset import DatasetError, read_bearings
 
     given = [f"--{name.replace('_', '-')}" for name in _BALL_SET if getattr(args, name) is not None]
@@ -96,9 +98,10 @@ def _geometry(args: argparse.Namespace) -> BearingGeometry:
             if len(rows) != 1:
                 raise ValueError(f"{path} has {len(rows)} rows: name one with --bearing")
             return next(iter(rows.values()))
-        if args.bearing in rows:
-            return rows[args.bearing]
-        raise ValueError(f"{path} has no row {args.bearing!r} (rows: {', '.join(sorted(rows))})")
+        try:
+            return match_name(args.bearing, rows)
+        except ParameterError as exc:
+            raise ValueError(f"{path}: {exc}") from None
     if args.bearing is None:
         raise ValueError("name the bearing: --bearing NAME, --bearings FILE.csv or --balls ...")
     try:
@@ -157,8 +160,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("file", metavar="FILE", help="the record (format from its extension)")
     parser.add_argument(
         "--bearing", metavar="NAME",
-        help="catalogue bearing (case and spaces ignored; a unique prefix will do), or the "
-        "row of --bearings",
+        help="catalogue bearing, or the row of --bearings (case and spaces ignored; a unique "
+        "prefix will do)",
     )  # fmt: skip
     parser.add_argument(
         "--bearings", metavar="FILE.csv",

@@ -258,6 +258,44 @@ def test_a_ball_set_or_a_bearings_csv_row_gives_the_catalogue_answer(
 
 
 @pytest.mark.parametrize(
+    ("name", "code", "message"),
+    [
+        ("6205 (test rig)", 0, ""),
+        ("6205", 0, ""),  # a unique prefix, as for the catalogue
+        (" 6205 (TEST rig)", 0, ""),
+        ("620", 2, "matches several bearings (6203 (fan end); 6205 (test rig))"),
+        ("7205", 2, "unknown bearing '7205'; known: 6203 (fan end); 6205 (test rig)"),
+    ],
+)
+def test_a_bearings_csv_row_is_named_like_a_catalogue_bearing(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    outer_record: np.ndarray,
+    name: str,
+    code: int,
+    message: str,
+) -> None:
+    path = tmp_path / "rec.npz"
+    np.savez(path, signal=outer_record, fs=FS_HZ, rpm=RPM)
+    reference = diagnose_json(capsys, path)
+    csv_path = tmp_path / "bearings.csv"
+    csv_path.write_text(
+        "bearing_model,balls,ball_diameter_mm,pitch_diameter_mm,contact_angle_deg\n"
+        "6205 (test rig),9,7.94,39.0398,0\n"
+        "6203 (fan end),8,6.7462,28.4988,0\n"
+    )
+    got, out, err = run(
+        capsys, "diagnose", str(path), "--bearings", str(csv_path), "--bearing", name,
+        "--no-model-matching", "--json",
+    )  # fmt: skip
+    assert got == code, err
+    if code == 0:
+        assert json.loads(out)["fault_frequencies_hz"] == reference["fault_frequencies_hz"]
+    else:
+        assert f"{csv_path}: " in err and message in err
+
+
+@pytest.mark.parametrize(
     ("extra", "message"),
     [
         (["--balls", "9"], "a ball set needs --ball-diameter-mm, --pitch-diameter-mm too"),
