@@ -17,7 +17,7 @@ from model.errors import ParameterError
 
 # Bump when the definition of a signature changes: persisted libraries with another
 # version are ignored and rebuilt.
-SIGNATURE_VERSION = "sig-2"
+SIGNATURE_VERSION = "sig-3"
 
 HYPOTHESES = ("outer", "inner", "ball")
 

@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 import scipy.fft as sfft
-import scipy.signal as ssig
 
 from model.diagnosis.signatures.library import N_HARMONICS, REL_FLOOR
 from model.errors import SimulationError
@@ -37,10 +36,38 @@ def highpass_hz(natural_hz: float, fs_hz: float, fault_hz: float) -> float:
 
 
 @functools.lru_cache(maxsize=64)
-def _highpass_sos(cut_hz: float, fs_hz: float) -> np.ndarray:
-    """The high-pass, designed once per cut-off: a library's cases share a few."""
-    # not made read-only: sosfilt's Cython kernel takes a writable buffer (it never writes)
-    return np.asarray(ssig.butter(HIGHPASS_ORDER, cut_hz, btype="highpass", fs=fs_hz, output="sos"))
+def _analytic_gain(n_fft: int, cut_hz: float, fs_hz: float) -> np.ndarray:
+    """Gain on the ``rfft`` bins whose inverse FFT is the analytic signal of the record,
+    high-passed forward and backward by the Butterworth filter.
+
+    The bilinear-transform Butterworth high-pass of order N has
+    ``|H|^2 = 1 / (1 + (tan(pi f_c / f_s) / tan(pi f / f_s))^(2N))`` (Oppenheim &
+    Schafer, Discrete-Time Signal Processing, 3rd ed., sec. 7.3), and a forward and
+    backward pass applies ``|H|^2`` at zero phase; the positive frequencies are
+    doubled and the negative ones left out (Marple 1999). Designed once per length
+    and cut-off: a library's cases share a few.
+    """
+    f = np.arange(n_fft // 2 + 1) / n_fft  # cycles per sample
+    with np.errstate(divide="ignore", over="ignore"):
+        ratio = math.tan(math.pi * cut_hz / fs_hz) / np.tan(np.pi * f)
+        gain = 1.0 / (1.0 + ratio ** (2 * HIGHPASS_ORDER))
+    gain[1 : (n_fft + 1) // 2] *= 2.0
+    gain.flags.writeable = False
+    return gain
+
+
+@functools.lru_cache(maxsize=16)
+def _line_basis(
+    n: int, dt_s: float, fault_hz: float, modulation_hz: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of 2 pi f t at the carriers k f_fault and both sidebands, one row
+    each, over ``n`` samples ``dt_s`` apart; the loads of one hypothesis share them."""
+    lines = np.arange(1, N_HARMONICS + 1) * fault_hz
+    freqs = np.concatenate([lines, lines - modulation_hz, lines + modulation_hz])
+    phase = 2.0 * np.pi * np.outer(freqs, np.arange(n) * dt_s)
+    cos, sin = np.cos(phase), np.sin(phase)
+    cos.flags.writeable = sin.flags.writeable = False
+    return cos, sin
 
 
 def patterns(
@@ -59,34 +86,37 @@ def patterns(
     read exactly at the kinematic lines (the simulator does not slip).
 
     The rows share the rate, the lines and the high-pass (a library's sizes of one
-    hypothesis and load do), so the filter, the analytic signal and the decimation run
+    hypothesis and load do), so the filter, the analytic signal and the resampling run
     along the last axis of the stack, and the projection basis is computed once. Each
     row's numbers are those of a stack of that row alone: the same filters and
     transforms, and the same summation order of the projections.
     """
-    filtered = ssig.sosfiltfilt(
-        _highpass_sos(float(highpass_hz), float(fs_hz)), excitations, axis=-1
-    )
-    n_time = filtered.shape[-1]
-    n_fast = sfft.next_fast_len(n_time)
-    envelope = np.abs(ssig.hilbert(filtered, N=n_fast, axis=-1)[:, :n_time]) ** 2
-    del filtered
-    # The lines of interest lie below (N + 1) f_fault + f_mod: decimate (zero-phase
-    # FIR, flat in that range) before the direct projections, which cost O(n) each.
+    n_time = excitations.shape[-1]
+    n_fft = sfft.next_fast_len(n_time)
+    spectrum = sfft.rfft(excitations, n=n_fft, axis=-1)
+    spectrum *= _analytic_gain(n_fft, float(highpass_hz), float(fs_hz))
+    one_sided = np.zeros((*spectrum.shape[:-1], n_fft), dtype=complex)
+    one_sided[..., : spectrum.shape[-1]] = spectrum
+    del spectrum
+    analytic = sfft.ifft(one_sided, axis=-1, overwrite_x=True)[..., :n_time]
+    envelope = analytic.real**2 + analytic.imag**2
+    del analytic, one_sided
+    # The lines of interest lie below (N + 1) f_fault + f_mod: resample to a rate 8 times
+    # that (the band kept whole, nothing above it) before the direct projections, which
+    # cost O(n) each.
     top_hz = (N_HARMONICS + 1) * fault_hz + modulation_hz
     q = max(1, int(fs_hz / (8.0 * top_hz)))
+    dt_s = 1.0 / fs_hz
     if q > 1:
-        envelope = ssig.decimate(envelope, q, ftype="fir", axis=-1, zero_phase=True)
+        n_kept = -(-n_time // q)
+        envelope = sfft.irfft(
+            sfft.rfft(envelope, axis=-1)[..., : n_kept // 2 + 1], n=n_kept, axis=-1
+        ) * (n_kept / n_time)
+        dt_s = n_time / (n_kept * fs_hz)
     envelope = envelope - envelope.mean(axis=-1, keepdims=True)
     n = envelope.shape[-1]
-    t = np.arange(n) * (q / fs_hz)
     weighted = envelope * np.hanning(n)
-    k = np.arange(1, N_HARMONICS + 1)
-    # cos and sin of 2 pi f t at the carriers and both sidebands, rows of each block
-    lines = k * fault_hz
-    freqs = np.concatenate([lines, lines - modulation_hz, lines + modulation_hz])
-    phase = 2.0 * np.pi * np.outer(freqs, t)
-    cos, sin = np.cos(phase), np.sin(phase)
+    cos, sin = _line_basis(n, dt_s, float(fault_hz), float(modulation_hz))
     out = []
     for row in weighted:
         # Elementwise products, not a BLAS matrix-vector call: this is tiny, and a
