@@ -327,8 +327,11 @@ def _equilibrium_m(
 ) -> tuple[float, float]:
     """Inner-race displacement ``(x, y)`` at static equilibrium, m (cached).
 
-    A signature library starts every case of one load from the same equilibrium
-    (its defects lie clear of the balls at t = 0), so one solve serves them all.
+    A case whose cage angle is its defect's position (a signature library's cases)
+    starts with ball 0 at the defect's centre (``dynamics_parameters``), so the
+    equilibrium depends on that ball's drop into it (``effective_defect_depth``, set by
+    the defect's length and the ball alone): per load, the healthy cases share one
+    solve, and the outer, inner and ball defects of one length another.
     """
     eq = static_load_distribution(
         geometry,
