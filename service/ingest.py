@@ -447,5 +447,10 @@ def ingest_record(
     finally:
         if queue is not None:
             queue.drop(claim)
-    read = with_diagnosis(record, row, status=status)  # type: ignore[arg-type]
+    error = None
+    if row is None:  # failed, or given back for a retry: say why
+        error = diagnoses_repository.job_statuses(session, org_id, [record.id]).get(
+            record.id, (status, None)
+        )[1]
+    read = with_diagnosis(record, row, status=status, error=error)  # type: ignore[arg-type]
     return Ingested(record=read, replayed=False)

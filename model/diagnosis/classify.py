@@ -341,7 +341,7 @@ def _unscanned(
         verdict="no_call",
         confidence=0.0,
         shaft_speed_hz=speed.shaft_speed_hz,
-        band_hz=(0.0, 0.0),
+        band_hz=(math.nan, math.nan),  # no band was demodulated: null in the JSON
         fault_frequencies_hz=_frequencies_hz(ff),
         evidence=(),
         signature_match={},

@@ -48,7 +48,8 @@ class Diagnosis:
     shaft_speed_hz : float
         Refined shaft speed, Hz (nominal when ``speed_refined`` is False).
     band_hz : tuple of float
-        Demodulation band the verdict rests on, Hz.
+        Demodulation band the verdict rests on, Hz; NaN edges (null in ``to_dict``) when
+        the record could not be scanned (a quality flag says why).
     fault_frequencies_hz : dict
         ``ftf_hz``, ``bpfo_hz``, ``bpfi_hz``, ``bsf_hz`` at ``shaft_speed_hz``.
     evidence : tuple of EvidenceLine

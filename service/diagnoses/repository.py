@@ -273,13 +273,14 @@ def latest_diagnoses(
 
 def job_statuses(
     session: Session, org_id: uuid.UUID, record_ids: Sequence[uuid.UUID]
-) -> dict[uuid.UUID, str]:
-    """The diagnosis-queue status (pending, done, failed) of each of ``record_ids``."""
+) -> dict[uuid.UUID, tuple[str, str | None]]:
+    """The diagnosis-queue status (pending, done, failed) of each of ``record_ids``, and
+    why its last attempt failed (None when none did)."""
     if not record_ids:
         return {}
     rows = session.execute(
-        select(DiagnosisJob.record_id, DiagnosisJob.status).where(
+        select(DiagnosisJob.record_id, DiagnosisJob.status, DiagnosisJob.last_error).where(
             DiagnosisJob.organization_id == org_id, DiagnosisJob.record_id.in_(record_ids)
         )
     )
-    return {row.record_id: row.status for row in rows}
+    return {row.record_id: (row.status, row.last_error) for row in rows}

@@ -214,6 +214,11 @@ class RecordWithDiagnosis(RecordRead):
     diagnosis: DiagnosisRead | None = Field(
         description="The latest diagnosis (as GET /v1/records/{id}/diagnosis gives it), or null."
     )
+    diagnosis_error: str | None = Field(
+        default=None,
+        description="Without a diagnosis: why its last attempt failed (failed, or pending a "
+        "retry after a worker died); null otherwise.",
+    )
 
 
 class RecordPage(BaseModel):

@@ -119,7 +119,6 @@ def run_diagnosis(
                 samples = read_samples(settings, record)
             store = SignatureLibraryStore(session, algorithm_version=ALGORITHM_VERSION)
             result = task.run(samples, store)
-        band = result.to_dict()["band_hz"]  # NaN edges come out as None
         hint = (
             None
             if result.speed_refined
@@ -131,7 +130,7 @@ def run_diagnosis(
             task.blob_path,
             fs_hz=record.fs_hz,
             units=record.units,
-            band_hz=None if None in band else (band[0], band[1]),
+            band_hz=_pair(result.to_dict()["band_hz"]),  # none for an unscanned record
         )
     except ParameterError as exc:
         raise Unprocessable(f"the record cannot be diagnosed: {exc}") from exc
@@ -161,13 +160,19 @@ def run_diagnosis(
 
 
 def with_diagnosis(
-    record: Record, diagnosis: Diagnosis | None, *, status: DiagnosisStatus | None = None
+    record: Record,
+    diagnosis: Diagnosis | None,
+    *,
+    status: DiagnosisStatus | None = None,
+    error: str | None = None,
 ) -> RecordWithDiagnosis:
-    """A record with its latest diagnosis (``status`` when it has none: pending, failed)."""
+    """A record with its latest diagnosis (``status`` when it has none: pending, failed,
+    and ``error``, why its last attempt failed)."""
     return RecordWithDiagnosis(
         **RecordRead.model_validate(record).model_dump(),
         diagnosis_status=status or ("done" if diagnosis is not None else "pending"),
         diagnosis=read_diagnosis(diagnosis) if diagnosis is not None else None,
+        diagnosis_error=error if diagnosis is None else None,
     )
 
 
@@ -177,11 +182,11 @@ def with_diagnoses(
     """``records`` with their latest diagnoses, or the state of their queued diagnosis."""
     ids = [r.id for r in records]
     latest = repository.latest_diagnoses(session, org_id, ids)
-    statuses = repository.job_statuses(session, org_id, ids)
+    jobs = repository.job_statuses(session, org_id, ids)
     reads = []
     for r in records:
-        status = None if r.id in latest else statuses.get(r.id)
-        reads.append(with_diagnosis(r, latest.get(r.id), status=status))  # type: ignore[arg-type]
+        status, error = (None, None) if r.id in latest else jobs.get(r.id, (None, None))
+        reads.append(with_diagnosis(r, latest.get(r.id), status=status, error=error))  # type: ignore[arg-type]
     return reads
 
 

@@ -171,4 +171,11 @@ def test_a_record_that_cannot_be_diagnosed_is_failed_not_retried(
     record = post_record(client, auth, "outer", status=status)
     job = _job(app, record["id"])
     assert job.status == status and job.attempts == 1
-    assert ("test" if status == "failed" else "died") in job.last_error
+    why = "test" if status == "failed" else "died"
+    assert why in job.last_error
+    # the client is told why, in the POST's answer and whenever it reads the record
+    assert record["diagnosis"] is None and why in record["diagnosis_error"]
+    read = client.get(f"/v1/records/{record['id']}", headers=auth).json()
+    assert read["diagnosis_status"] == status and why in read["diagnosis_error"]
+    (listed,) = client.get("/v1/records", headers=auth).json()["items"]
+    assert listed["diagnosis_error"] == read["diagnosis_error"]
