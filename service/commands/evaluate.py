@@ -102,11 +102,15 @@ def _print_figures(figures: dict[str, Any], *, indent: str = "") -> None:
     say(f"accuracy (healthy/outer/inner): {fmt(figures['accuracy_race_healthy'])}")
     say(f"false-alarm rate: {fmt(figures['false_alarm_rate'])}")
     say("recall: " + ", ".join(f"{k} {fmt(v)}" for k, v in figures["recall"].items()))
-    size = figures["size"]
-    say(
-        f"size: n {size['n']}, MAE {fmt(size['mae_mm'])} mm, Spearman {fmt(size['spearman'])}, "
-        f"80% coverage {fmt(size['coverage_80'])}"
-    )
+    for name, label in (("size", "size"), ("size_min_1mm", "size (true >= 1 mm)")):
+        size = figures[name]
+        say(
+            f"{label}: n {size['n']}, MAE {fmt(size['mae_mm'])} mm, "
+            f"Spearman {fmt(size['spearman'])}, 80% coverage {fmt(size['coverage_80'])}; "
+            f"with the bounds: {size['n_sized']} sized, coverage {fmt(size['coverage_80_all'])}, "
+            f"{size['n_below_resolution']} below resolution, "
+            f"{size['n_point_unresolved']} point estimates below resolution"
+        )
     cal = figures["calibration"]
     say(
         f"calls: {cal['n_calls']}, no_call: {cal['no_call']} (rate {fmt(cal['no_call_rate'])}); "

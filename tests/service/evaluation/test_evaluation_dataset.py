@@ -213,3 +213,26 @@ def test_a_record_that_cannot_be_decoded_is_an_error_of_its_row(
     assert error["row"] == 2 and error["file"] == "broken.npz"
     assert error["error"]  # the reader's message, one line
     assert [r["file"] for r in evaluation.to_dict()["records"]] == ["inner_a.npz"]
+
+
+def test_the_text_summary_prints_the_size_figures_of_the_json(
+    synthetic_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["evaluate", str(synthetic_dir), "--no-model-matching", "--json"]) == 0
+    import json
+
+    figures = json.loads(capsys.readouterr().out)
+    assert main(["evaluate", str(synthetic_dir), "--no-model-matching"]) == 0
+    text = capsys.readouterr().out
+    for name, label in (("size", "size"), ("size_min_1mm", "size (true >= 1 mm)")):
+        size = figures[name]
+        coverage = size["coverage_80_all"]
+        assert f"{label}: n {size['n']}," in text
+        assert (
+            f"with the bounds: {size['n_sized']} sized, "
+            f"coverage {'-' if coverage is None else format(coverage, '.3f')}, "
+            f"{size['n_below_resolution']} below resolution, "
+            f"{size['n_point_unresolved']} point estimates below resolution"
+        ) in text
+    # the synthetic set has sized defects of 0.5 and 1.0 mm: both lines count some
+    assert figures["size"]["n_sized"] > figures["size_min_1mm"]["n_sized"] > 0
