@@ -13,6 +13,7 @@ from sqlalchemy import Engine, text
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 CWRU_DIR = REPO_ROOT.parent / "shared" / "data" / "cwru"
+HIT_SM_DIR = REPO_ROOT.parent / "shared" / "data" / "hit_sm_spectraquest"
 
 PG_URL_ENV = "BCM_TEST_DATABASE_URL"
 # CI sets this so that a missing PostgreSQL fails the run instead of skipping its tests.
@@ -92,3 +93,12 @@ def cwru_dir() -> Path:
     if not (CWRU_DIR / "manifest.csv").is_file():
         pytest.skip(f"CWRU data not found at {CWRU_DIR}")
     return CWRU_DIR
+
+
+@pytest.fixture(scope="session")
+def hit_sm_dir() -> Path:
+    """The HIT-SM SpectraQuest recordings of ../shared; tests that need them skip when
+    absent."""
+    if not (HIT_SM_DIR / "manifest.csv").is_file():
+        pytest.skip(f"HIT-SM SpectraQuest data not found at {HIT_SM_DIR}")
+    return HIT_SM_DIR

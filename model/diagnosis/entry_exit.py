@@ -6,9 +6,12 @@ onsets of energy in the band, ``dt`` apart (the Hertzian simulator of
 ``model.bearing`` shows the same pair, ``L / v`` apart). ``measure_entry_exit``
 averages the strongest ball passes of the band's squared envelope, aligned on each
 other, and takes ``dt`` as the separation of two significant onsets that each half of
-the passes repeats. Separable delays lie between ``4 / B`` (two onset widths for each
-onset, B the band width) and 0.4 fault periods (the next pass). The constants were
-set on simulated records only.
+the passes repeats, the stronger the later: the exit's impact rings the band more than
+the ball's unloading into the defect (the simulator's entry rises by about a quarter of
+its exit; Sawalhi & Randall 2011), and a strong onset followed by a weaker one is an
+impact and its echo in the structure. Separable delays lie between ``4 / B`` (two
+onset widths for each onset, B the band width) and 0.4 fault periods (the next pass).
+The constants were set on simulated records only.
 
 References
 ----------
@@ -202,10 +205,11 @@ def measure_entry_exit(
     stronger half kept (at most ``_MAX_PASSES``); each is scaled by its peak, aligned
     on the running average by cross-correlation (two rounds) and averaged. Onsets are
     rises over one onset width ``1 / B``, tested over the passes (one-sided z,
-    Bonferroni over the segment): the strongest, and the farthest other within
-    ``dt_max`` of at least ``_MIN_RISE_SHARE`` of it. ``dt`` is their separation; it
-    counts when ``4 / B <= dt <= dt_max`` and each half of the passes shows the same
-    pair on its own. The interval is ``2 / B`` plus one envelope sample each side.
+    Bonferroni over the segment): the strongest (the exit), and the farthest other
+    before it within ``dt_max`` of at least ``_MIN_RISE_SHARE`` of it (the entry).
+    ``dt`` is their separation; it counts when ``4 / B <= dt <= dt_max`` and each half
+    of the passes shows the same pair on its own. The interval is ``2 / B`` plus one
+    envelope sample each side.
     """
     if not isinstance(spectrum, RecordSpectrum):
         raise ParameterError(f"spectrum must be a RecordSpectrum, got {type(spectrum).__name__}")
@@ -311,14 +315,16 @@ def _aligned(power: np.ndarray, peaks: np.ndarray, half: int) -> np.ndarray:
 
 def _onsets(seg: np.ndarray, fs: float, bw: float, *, max_lag: int) -> tuple[np.ndarray, float]:
     """The strongest rise of the averaged squared envelope and the farthest other
-    significant one within ``max_lag`` samples of it (sorted), with the larger p.
+    significant one up to ``max_lag`` samples before it (sorted), with the larger p.
 
     A rise is the difference of the envelope one onset width apart, tested over
     passes (one-sided z, Bonferroni over the segment); rises closer than two
     onset widths count as one. A rise counts as an event of the pass only if it is
     at least ``_MIN_RISE_SHARE`` of the strongest: on simulated records the entry
     rises by about a quarter of the exit, while small ripples of the ringing
-    (significant over hundreds of passes) stay below a tenth.
+    (significant over hundreds of passes) stay below a tenth. Only a rise before the
+    strongest can be the entry: one after it is the strongest event's echo (on the
+    simulator's records the later of two onsets is the stronger, README).
     """
     h = max(round(fs / bw), 1)
     d = seg[:, 2 * h :] - seg[:, : -2 * h]
@@ -341,7 +347,7 @@ def _onsets(seg: np.ndarray, fs: float, bw: float, *, max_lag: int) -> tuple[np.
     main = max(kept, key=lambda c: mean[c])
     others = [
         c for c in kept
-        if c != main and mean[c] >= _MIN_RISE_SHARE * mean[main] and abs(c - main) <= max_lag
+        if 0 < main - c <= max_lag and mean[c] >= _MIN_RISE_SHARE * mean[main]
     ]  # fmt: skip
     if not others:
         return np.asarray([main + h]), min(norm_sf(z[main]) * z.size, 1.0)

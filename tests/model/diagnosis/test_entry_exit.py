@@ -71,6 +71,34 @@ def test_exit_impulses_alone_give_no_entry_exit_pair() -> None:
     assert "no separate entry and exit" in timing.note
 
 
+@pytest.mark.parametrize("delay_ms", [1.5, 3.0])
+def test_an_impact_and_its_weaker_echo_are_no_entry_exit_pair(delay_ms: float) -> None:
+    # The structure's reflection of each impact, 40 % of it and delay_ms later: the same
+    # two onsets per pass as an entry and an exit, but the stronger first. An entry
+    # (the ball unloading into the defect) rings the band less than the exit's impact
+    # (on the Hertzian simulator's defects the later onset is the stronger), so this
+    # is one event and its echo: no size from it.
+    rng = np.random.default_rng(int(delay_ms * 10))
+    impacts = impulse_train_record(
+        rng, fs_hz=FS_HZ, duration_s=2.0, rate_hz=RATE_HZ, snr_db=40.0, resonance_hz=6000.0,
+        damping_ratio=0.1,
+    )  # fmt: skip
+    lag = round(delay_ms * 1e-3 * FS_HZ)
+    x = impacts.copy()
+    x[lag:] += 0.4 * impacts[:-lag]
+    x += rng.standard_normal(x.size) * math.sqrt(np.mean(x**2))  # 0 dB
+    timing = measure_entry_exit(record_spectrum(x, FS_HZ), band_hz=BAND_HZ, fault_hz=RATE_HZ)
+    assert not timing.detected, timing.note
+    assert "no separate entry and exit" in timing.note
+    # the same pair with the order of entry and exit (the weaker first) is measured
+    y = impacts.copy()
+    y[:-lag] += 0.4 * impacts[lag:]
+    y += rng.standard_normal(y.size) * math.sqrt(np.mean(y**2))
+    timing = measure_entry_exit(record_spectrum(y, FS_HZ), band_hz=BAND_HZ, fault_hz=RATE_HZ)
+    assert timing.detected, timing.note
+    assert timing.dt_s == pytest.approx(delay_ms * 1e-3, abs=0.2e-3)
+
+
 def test_plain_noise_gives_no_entry_exit_pair() -> None:
     x = np.random.default_rng(2).standard_normal(int(2 * FS_HZ))
     timing = measure_entry_exit(record_spectrum(x, FS_HZ), band_hz=BAND_HZ, fault_hz=RATE_HZ)
