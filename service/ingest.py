@@ -435,7 +435,7 @@ def ingest_record(
     if queue is not None:
         queue.hold(claim)
     try:
-        status, row = run_claimed(
+        status, row, error = run_claimed(
             session,
             claim,
             settings=settings,
@@ -447,10 +447,5 @@ def ingest_record(
     finally:
         if queue is not None:
             queue.drop(claim)
-    error = None
-    if row is None:  # failed, or given back for a retry: say why
-        error = diagnoses_repository.job_statuses(session, org_id, [record.id]).get(
-            record.id, (status, None)
-        )[1]
     read = with_diagnosis(record, row, status=status, error=error)  # type: ignore[arg-type]
     return Ingested(record=read, replayed=False)

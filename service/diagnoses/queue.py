@@ -64,17 +64,18 @@ def run_claimed(
     record: Record | None = None,
     samples: np.ndarray | BlockSource | None = None,
     context: diagnoses_service.RecordContext | None = None,
-) -> tuple[str, Diagnosis | None]:
+) -> tuple[str, Diagnosis | None, str | None]:
     """Diagnose the record of a held claim and settle its job in ``session``'s
-    transaction (the caller commits); the job's status and the new diagnosis."""
+    transaction (the caller commits); the job's status, the new diagnosis, and why the
+    attempt failed (the job's ``last_error``; None when it did not)."""
     if record is None:
         record = records_repository.get_record(session, claim.organization_id, claim.record_id)
         if record is None:  # deleted meanwhile: its job went with it
-            return "failed", None
+            return "failed", None, None
     if claim.attempt > settings.diagnosis_attempts:
         error = f"given up: the process diagnosing it died in each of {claim.attempt - 1} attempts"
         repository.end_job(session, claim, status="failed", now=_now(), error=error)
-        return "failed", None
+        return "failed", None, error
     try:
         row = diagnoses_service.run_diagnosis(
             session, record, settings=settings, pool=pool, samples=samples, context=context
@@ -82,16 +83,17 @@ def run_claimed(
     except Unprocessable as exc:  # this record cannot be diagnosed: no retry
         session.rollback()
         repository.end_job(session, claim, status="failed", now=_now(), error=exc.detail)
-        return "failed", None
+        return "failed", None, exc.detail
     except Exception as exc:
         logger.exception("diagnosis of record %s failed (attempt %d)", record.id, claim.attempt)
         session.rollback()
-        return _give_back(session, claim, settings, f"{type(exc).__name__}: {exc}"), None
+        error = f"{type(exc).__name__}: {exc}"
+        return _give_back(session, claim, settings, error), None, error
     if not repository.end_job(session, claim, status="done", now=_now()):
         # the lease ran out and another process holds the job: its diagnosis counts
         session.rollback()
-        return "pending", None
-    return "done", row
+        return "pending", None, None
+    return "done", row, None
 
 
 def _give_back(session: Session, claim: Claim, settings: Settings, error: str) -> str:
@@ -201,7 +203,9 @@ class DiagnosisQueue:
     def _run(self, claim: Claim) -> None:
         try:
             with session_scope(self._engine) as session:
-                status, _ = run_claimed(session, claim, settings=self._settings(), pool=self._pool)
+                status, _, _ = run_claimed(
+                    session, claim, settings=self._settings(), pool=self._pool
+                )
             logger.info(
                 "record %s: diagnosis %s (attempt %d)", claim.record_id, status, claim.attempt
             )

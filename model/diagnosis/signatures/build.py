@@ -132,8 +132,8 @@ def _build_node(
         else:
             load_bin = None if load_n is None else _log_bin(float(load_n), LOAD_BIN_REL)
             loads = default_loads_n(geometry) if load_bin is None else (round(load_bin, 3),)
-            # here, not at the top: the signature patterns need scipy's signal toolbox
-            # (some 45 MiB), which only a process that builds loads
+            # here, not at the top: the simulator brings numba and its compiled kernel,
+            # which only a process that builds loads
             from model.diagnosis.signatures.simulate import simulate_signatures
 
             signatures = simulate_signatures(geometry, node_hz, loads, sizes)
