@@ -1,23 +1,31 @@
-"""The few ``scipy.stats`` and ``scipy.signal`` functions the diagnosis calls, without them.
+"""The few ``scipy.stats``, ``scipy.signal`` and ``scipy.optimize`` functions the
+diagnosis and the simulator call, without them.
 
 Importing ``scipy.signal`` or ``scipy.stats`` loads about 45 MiB of modules (stats,
 optimize, linalg, interpolate, sparse) into the server and every diagnosis worker, for
-a window, a peak picker and four distribution functions. These evaluate the same
-expressions as scipy (``scipy.stats.chi2`` and ``norm`` at loc 0, scale 1;
-``scipy.signal.windows.hann``, ``hilbert`` and ``find_peaks`` with ``distance``) on
+a window, a peak picker and four distribution functions; ``scipy.optimize`` alone takes
+a tenth of a second to import in every process that builds a signature library, for
+one scalar root finder. These evaluate the same expressions as scipy
+(``scipy.stats.chi2`` and ``norm`` at loc 0, scale 1; ``scipy.signal.windows.hann``,
+``hilbert`` and ``find_peaks`` with ``distance``; ``scipy.optimize.brentq``) on
 ``scipy.special``, ``scipy.fft`` and numpy, so the results are the same to the bit
-(``tests/model/test_lean.py`` compares them). The signature-library build and the
-calibration fit, which run in processes of their own, import scipy's modules there.
+(``tests/model/test_lean.py`` compares them). The calibration fit, which runs in a
+process of its own, imports scipy's modules there.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
 import scipy.fft as sfft
 import scipy.special as special
+
+# scipy.optimize.brentq's defaults.
+BRENTQ_MAXITER = 100
+_BRENTQ_MIN_RTOL = 4.0 * float(np.finfo(float).eps)
 
 # Rounds of the vectorised peak selection before the rest is decided one by one.
 _VECTOR_ROUNDS = 8
@@ -153,3 +161,78 @@ def find_peaks(x: np.ndarray, *, distance: float) -> np.ndarray:
                 keep[j] = True
                 open_[lo[i] : hi[i]] = False
     return peaks[keep]
+
+
+def brentq(
+    f: Callable[[float], float],
+    a: float,
+    b: float,
+    *,
+    xtol: float = 2e-12,
+    rtol: float = _BRENTQ_MIN_RTOL,
+    maxiter: int = BRENTQ_MAXITER,
+) -> float:
+    """A root of ``f`` in the bracket [a, b] by Brent's method (Brent 1973, ch. 4).
+
+    The iteration of ``scipy.optimize.brentq`` (inverse quadratic or secant
+    interpolation, bisection when a step would not shrink the bracket enough),
+    the same operations in the same order, so the same root to the bit.
+
+    Raises
+    ------
+    ValueError
+        If ``f(a)`` and ``f(b)`` have the same sign, a tolerance is too small, or no
+        convergence in ``maxiter`` iterations.
+    """
+    if xtol <= 0.0:
+        raise ValueError(f"xtol too small ({xtol:g} <= 0)")
+    if rtol < _BRENTQ_MIN_RTOL:
+        raise ValueError(f"rtol too small ({rtol:g} < {_BRENTQ_MIN_RTOL:g})")
+    x_pre, x_cur = float(a), float(b)
+    f_pre, f_cur = _value(f, x_pre), _value(f, x_cur)
+    if f_pre == 0.0:
+        return x_pre
+    if f_cur == 0.0:
+        return x_cur
+    if math.copysign(1.0, f_pre) == math.copysign(1.0, f_cur):
+        raise ValueError("f(a) and f(b) must have different signs")
+    x_blk = f_blk = s_pre = s_cur = 0.0
+    for _ in range(maxiter):
+        if (
+            f_pre != 0.0
+            and f_cur != 0.0
+            and (math.copysign(1.0, f_pre) != math.copysign(1.0, f_cur))
+        ):
+            x_blk, f_blk = x_pre, f_pre
+            s_pre = s_cur = x_cur - x_pre
+        if abs(f_blk) < abs(f_cur):
+            x_pre, x_cur, x_blk = x_cur, x_blk, x_cur
+            f_pre, f_cur, f_blk = f_cur, f_blk, f_cur
+        delta = (xtol + rtol * abs(x_cur)) / 2.0
+        s_bis = (x_blk - x_cur) / 2.0
+        if f_cur == 0.0 or abs(s_bis) < delta:
+            return x_cur
+        if abs(s_pre) > delta and abs(f_cur) < abs(f_pre):
+            if x_pre == x_blk:  # interpolate
+                s_try = -f_cur * (x_cur - x_pre) / (f_cur - f_pre)
+            else:  # extrapolate
+                d_pre = (f_pre - f_cur) / (x_pre - x_cur)
+                d_blk = (f_blk - f_cur) / (x_blk - x_cur)
+                s_try = -f_cur * (f_blk * d_blk - f_pre * d_pre) / (d_blk * d_pre * (f_blk - f_pre))
+            if 2.0 * abs(s_try) < min(abs(s_pre), 3.0 * abs(s_bis) - delta):
+                s_pre, s_cur = s_cur, s_try  # a good short step
+            else:
+                s_pre = s_cur = s_bis
+        else:
+            s_pre = s_cur = s_bis
+        x_pre, f_pre = x_cur, f_cur
+        x_cur += s_cur if abs(s_cur) > delta else (delta if s_bis > 0.0 else -delta)
+        f_cur = _value(f, x_cur)
+    raise ValueError(f"brentq: no convergence in {maxiter} iterations")
+
+
+def _value(f: Callable[[float], float], x: float) -> float:
+    value = float(f(x))
+    if math.isnan(value):
+        raise ValueError(f"the function value at x = {x!r} is NaN: the solver cannot go on")
+    return value

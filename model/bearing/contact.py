@@ -37,6 +37,7 @@ import numpy.typing as npt
 from scipy import special
 
 from model import _validate as check
+from model._lean import brentq
 from model.bearing.geometry import BearingGeometry
 from model.errors import ParameterError, SimulationError
 
@@ -117,8 +118,6 @@ def contact_ellipticity(curvature_difference: float) -> float:
         raise ParameterError(
             f"curvature_difference too close to 1 for a point contact, got {curvature_difference!r}"
         )
-    from scipy.optimize import brentq  # here: the diagnosis never solves a contact
-
     log_kappa = brentq(
         lambda u: _curvature_difference_of(math.exp(u)) - f_rho, low, high, xtol=1e-14
     )
@@ -394,8 +393,6 @@ def _solve_equilibrium(
         if residual(high, 0.0)[0] > 0.0:
             break
         high *= 2.0
-    from scipy.optimize import brentq  # here: the diagnosis never solves a contact
-
     x = brentq(lambda u: residual(u, 0.0)[0], 0.0, high, xtol=1e-18, rtol=1e-13)
     y = 0.0
     for _ in range(100):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import scipy.signal as ssig
@@ -80,3 +82,34 @@ def test_find_peaks_on_a_rising_staircase_of_peaks() -> None:
 def test_find_peaks_rejects_a_distance_below_one() -> None:
     with pytest.raises(ValueError, match="distance"):
         _lean.find_peaks(np.zeros(10), distance=0.5)
+
+
+def _brent_cases():
+    yield lambda x: x**3 - 2.0 * x - 5.0, 2.0, 3.0, {}
+    yield lambda x: math.cos(x) - x, 0.0, 1.0, {"xtol": 1e-14}
+    yield lambda x: math.exp(x) - 1e6, -5.0, 40.0, {"rtol": 1e-13}
+    yield lambda x: (x - 1e-6) * 1e12, 0.0, 1e-3, {"xtol": 1e-18, "rtol": 1e-13}
+    yield lambda x: math.tanh(50.0 * (x - 0.3)), -1.0, 1.0, {}
+    yield lambda x: x - 0.25, 0.25, 1.0, {}  # a root on the bracket's edge
+    yield lambda x: 1.0 if x > 0.7 else -1.0, 0.0, 1.0, {}  # a step: bisection only
+
+
+@pytest.mark.parametrize("case", list(_brent_cases()))
+def test_brentq_is_scipys(case) -> None:
+    import scipy.optimize as sopt
+
+    f, a, b, kw = case
+    assert _lean.brentq(f, a, b, **kw) == sopt.brentq(f, a, b, **kw)
+
+
+def test_brentq_says_what_is_wrong() -> None:
+    with pytest.raises(ValueError, match="different signs"):
+        _lean.brentq(lambda x: x * x + 1.0, -1.0, 1.0)
+    with pytest.raises(ValueError, match="rtol too small"):
+        _lean.brentq(lambda x: x, -1.0, 1.0, rtol=1e-17)
+    with pytest.raises(ValueError, match="xtol too small"):
+        _lean.brentq(lambda x: x, -1.0, 1.0, xtol=0.0)
+    with pytest.raises(ValueError, match="NaN"):
+        _lean.brentq(lambda x: math.nan if x > 0.1 else -1.0, -1.0, 1.0)
+    with pytest.raises(ValueError, match="no convergence in 3"):
+        _lean.brentq(lambda x: math.cos(x) - x, 0.0, 1.0, xtol=1e-15, maxiter=3)

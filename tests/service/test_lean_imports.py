@@ -12,7 +12,7 @@ import textwrap
 
 # ~65 MiB (numba: only to simulate), ~30 MiB (matplotlib: the PNG route), h5py (MAT v7.3);
 # ~45 MiB (scipy.signal, scipy.stats and scipy.optimize: the calibration fit; a library
-# build needs scipy.optimize's root finder)
+# build solves its contacts with model._lean's root finder, not scipy.optimize's)
 _LAZY = (
     "numba",
     "matplotlib",
@@ -73,10 +73,10 @@ _DIAGNOSE = """
 
 def test_a_warm_diagnosis_loads_neither_the_simulator_nor_scipy_signal(tmp_path) -> None:
     directory = str(tmp_path / "signatures")
-    # the first diagnosis builds the library: the simulator, numba and the root finder
-    # of its static equilibria come in, not scipy.signal (a bearing's first record waits
-    # for every module it imports) ...
+    # the first diagnosis builds the library: the simulator and numba come in, neither
+    # scipy.signal nor scipy.optimize (a bearing's first record waits for every module
+    # it imports) ...
     built = _run(_DIAGNOSE.format(directory=directory, lazy=_LAZY))
-    assert built == str(["model.diagnosis.signatures.simulate", "numba", "scipy.optimize"])
+    assert built == str(["model.diagnosis.signatures.simulate", "numba"])
     # ... the next, in a fresh process, reads it and runs on scipy.special/fft/ndimage
     assert _run(_DIAGNOSE.format(directory=directory, lazy=_LAZY)) == "[]"
