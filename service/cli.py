@@ -94,6 +94,7 @@ _COMMAND_MODULES: tuple[str, ...] = (
     "service.commands.keys",
     "service.commands.blobs",
     "service.commands.evaluate",
+    "service.commands.dataset",
     "service.commands.simulate",
     "service.commands.diagnose",
     "service.commands.calibrate",

@@ -147,6 +147,8 @@ def _score(api: _Api, task: RecordTask, bearing: str) -> RecordResult:
         params["rpm"] = spec.rpm
     if spec.load_n is not None:
         params["load_n"] = spec.load_n
+    if spec.channel is not None:
+        params["channel"] = spec.channel
     headers = {
         "Idempotency-Key": idempotency_key(data, params),
         "Content-Type": content_type_for(PurePath(spec.file).name),

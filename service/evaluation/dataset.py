@@ -31,6 +31,7 @@ KNOWN_COLUMNS = (
     "load_n",
     "load_hp",
     "or_position",
+    "channel",
 )
 BEARING_COLUMNS = (
     "bearing_model",
@@ -86,6 +87,8 @@ class RecordSpec:
     load_hp: float | None
     or_position: str
     columns: Mapping[str, str] = field(default_factory=dict)
+    # which series of a multi-series file (None: the reader's default)
+    channel: str | None = None
 
     def describe(self) -> dict[str, Any]:
         """The manifest facts a result carries beside the prediction."""
@@ -96,6 +99,7 @@ class RecordSpec:
             "load_n": self.load_n,
             "load_hp": self.load_hp,
             "or_position": self.or_position,
+            "channel": self.channel,
             "columns": dict(self.columns),
         }
 
@@ -286,6 +290,7 @@ def _parse_row(
         load_hp=load_hp,
         or_position=values.get("or_position", ""),
         columns={k: v for k, v in values.items() if k not in KNOWN_COLUMNS},
+        channel=values.get("channel") or None,
     )
 
 

@@ -201,7 +201,9 @@ def decode_record(data: bytes, spec: RecordSpec) -> tuple[Any, Settled]:
     against the file's as an upload's are (``service.settle``)."""
     # the same content type the server mode sends, so both decode the bytes alike
     name = PurePath(spec.file).name
-    decoded = decode_samples(data, content_type=content_type_for(name), filename=name)
+    decoded = decode_samples(
+        data, content_type=content_type_for(name), filename=name, channel=spec.channel
+    )
     settled = settle(
         fs_hz=spec.fs_hz,
         rpm=spec.rpm,
