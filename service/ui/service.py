@@ -37,16 +37,17 @@ ENVELOPE_HARMONICS = 5.5
 
 def _quality_flags(diagnosis: dict[str, Any]) -> list[str]:
     """What is known about the record's quality: the diagnosis's ``quality`` flags when it
-    reports them, and a speed the diagnosis could not confirm."""
+    reports them, and a speed the diagnosis could not confirm (``speed_unconfirmed``, the
+    diagnosis's own flag, for diagnoses stored before it carried it), each once."""
     flags: list[str] = []
     quality = diagnosis.get("quality")
     if isinstance(quality, dict):
         flags += [str(f) for f in quality.get("flags") or []]
     elif isinstance(quality, list):
         flags += [str(f) for f in quality]
-    if not diagnosis.get("speed_refined", True) and "speed_not_confirmed" not in flags:
-        flags.append("speed_not_confirmed")
-    return flags
+    if not diagnosis.get("speed_refined", True):
+        flags.append("speed_unconfirmed")
+    return list(dict.fromkeys(flags))
 
 
 def _summary(diagnosis: dict[str, Any]) -> dict[str, Any]:
@@ -58,6 +59,7 @@ def _summary(diagnosis: dict[str, Any]) -> dict[str, Any]:
         "confidence": diagnosis["confidence"],
         "size_mm": diagnosis["size_mm"],
         "size_interval_mm": diagnosis["size_interval_mm"],
+        "size_below_resolution": diagnosis.get("size_below_resolution"),
         "quality_flags": _quality_flags(diagnosis),
         "indicators": diagnosis.get("indicators"),
     }

@@ -159,6 +159,26 @@ def _expected_cursors(speed_hz: float) -> dict[tuple[str, int, int], float]:
     return out
 
 
+def _check_summary(page: Any, diagnosis: dict[str, Any]) -> None:
+    """The record page's size, quality and levels rows, as a reader should see them."""
+    terms = page.eval_on_selector_all(
+        "#summary dt", "dts => dts.map(t => [t.textContent, t.nextElementSibling.textContent])"
+    )
+    rows = dict(terms)
+    interval = diagnosis["size_interval_mm"]
+    if diagnosis["size_mm"] is None:
+        assert diagnosis["size_below_resolution"]
+        assert rows["Size"] == f"below {interval[1]:.2f} mm (not resolved)"
+    else:
+        assert rows["Size"].startswith(f"{diagnosis['size_mm']:.2f} mm (")
+    flags = page.eval_on_selector_all("#summary .flag", "fs => fs.map(f => f.textContent)")
+    assert len(flags) == len(set(flags)), flags  # a flag once, however it is known
+    assert ("speed unconfirmed" in flags) == (not diagnosis["speed_refined"])
+    levels = rows["Levels"]
+    assert "RMS " in levels and "m/s²" in levels and "crest factor" in levels
+    assert "_" not in levels  # names for a reader, not the JSON keys
+
+
 def test_an_analyst_signs_in_reads_a_record_uploads_and_signs_out(
     browser: Any, live: Live, tmp_path: Path
 ) -> None:
@@ -179,7 +199,9 @@ def test_an_analyst_signs_in_reads_a_record_uploads_and_signs_out(
     record = live.records["outer"]
     page.wait_for_url(f"**/ui/records/{record['id']}")
     page.locator("body[data-ready=true]").wait_for()
-    assert "outer race" in page.locator("#summary").inner_text()
+    summary = page.locator("#summary").inner_text()
+    assert "outer race" in summary
+    _check_summary(page, record["diagnosis"])
     cursors = page.eval_on_selector_all(
         "#cursors tbody tr",
         """rows => rows.map(r => ({family: r.dataset.family, harmonic: +r.dataset.harmonic,

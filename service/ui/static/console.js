@@ -85,10 +85,32 @@ const BCM = (function () {
   const pct = (x) => (x === null || x === undefined ? "—" : `${(100 * x).toFixed(0)} %`);
   const num = (x, digits) => (x === null || x === undefined ? "—" : Number(x).toFixed(digits));
   const when = (iso) => (iso ? new Date(iso).toISOString().replace("T", " ").slice(0, 19) + " UTC" : "—");
+  // a point estimate with its 80 % interval, or the bound of a size the record cannot resolve
   function size(d) {
-    if (!d || d.size_mm === null || d.size_mm === undefined) return "—";
+    if (!d) return "—";
     const iv = d.size_interval_mm;
+    if (d.size_mm === null || d.size_mm === undefined) {
+      return iv && d.size_below_resolution ? `below ${iv[1].toFixed(2)} mm (not resolved)` : "—";
+    }
     return iv ? `${d.size_mm.toFixed(2)} mm (${iv[0].toFixed(2)}–${iv[1].toFixed(2)})` : `${d.size_mm.toFixed(2)} mm`;
+  }
+  // the diagnosis's indicators, named for a reader, with their units
+  const LEVELS = { rms_m_s2: ["RMS", "m/s²"], peak_m_s2: ["peak", "m/s²"],
+    crest_factor: ["crest factor", ""], kurtosis: ["kurtosis", ""],
+    rms_velocity_mm_s: ["RMS velocity", "mm/s"], envelope_rms_m_s2: ["envelope RMS", "m/s²"],
+    iso20816_zone: ["ISO 20816-3 zone", ""] };
+  // a chart legend's name of one indicator: "RMS (m/s²)"
+  function levelLabel(key) {
+    const [name, unit] = LEVELS[key] || [key, ""];
+    return unit ? `${name} (${unit})` : name;
+  }
+  function levels(indicators) {
+    const parts = Object.entries(indicators || {}).filter(([, v]) => v !== null).map(([k, v]) => {
+      const [name, unit] = LEVELS[k] || [k, ""];
+      const value = typeof v === "number" ? Number(v.toPrecision(4)).toString() : v;
+      return `${name} ${value}${unit ? ` ${unit}` : ""}`;
+    });
+    return parts.join(", ") || "—";
   }
   function flags(list) {
     const span = el("span");
@@ -202,6 +224,6 @@ const BCM = (function () {
     });
   }
 
-  return { api, session, el, header, status, verdict, pct, num, when, size, flags,
+  return { api, session, el, header, status, verdict, pct, num, when, size, levels, levelLabel, flags,
     traceChart, zoomForm, FAMILY_COLOURS, FAMILY_NAMES, interleave };
 })();

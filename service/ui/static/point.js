@@ -2,7 +2,7 @@
 // of the record levels when the diagnoses carry them, and the point's records.
 "use strict";
 (async function () {
-  const { api, el, header, status, verdict, pct, when, size, FAMILY_COLOURS } = BCM;
+  const { api, el, header, status, verdict, pct, when, size, levels, levelLabel, FAMILY_COLOURS } = BCM;
   await header(null);
   const pointId = window.location.pathname.split("/").filter(Boolean).pop();
   const info = await api(`/ui/api/points/${pointId}`).catch((e) => { status(e.message, true); throw e; });
@@ -58,7 +58,7 @@
     section.hidden = !levelKeys.length;
     if (levelKeys.length) {
       const colours = ["#102a43", "#b3261e", "#1f5fbf", "#2e7d32", "#8a5a00", "#6a1b9a", "#4a4a4a"];
-      timeChart("chart-levels", levelKeys.map((k, n) => ({ label: k, stroke: colours[n % colours.length], width: 2 })),
+      timeChart("chart-levels", levelKeys.map((k, n) => ({ label: levelLabel(k), stroke: colours[n % colours.length], width: 2 })),
         [t, ...levelKeys.map((k) => items.map((i) => (i.indicators || {})[k] ?? null))]);
     }
   }
@@ -88,14 +88,12 @@
     const tbody = document.querySelector("#records tbody");
     for (const r of page.items) {
       const d = r.diagnosis;
-      const levels = d && d.indicators ? Object.entries(d.indicators).filter(([, v]) => v !== null)
-        .map(([k, v]) => `${k} ${typeof v === "number" ? v.toPrecision(3) : v}`).join(", ") : "—";
       tbody.append(el("tr", {},
         el("th", { scope: "row" }, el("a", { href: `/ui/records/${r.id}`, text: when(r.measured_at) })),
         el("td", {}, verdict(d ? d.verdict : null)),
         el("td", { class: "num", text: d ? pct(d.confidence) : "—" }),
         el("td", { text: size(d) }),
-        el("td", { text: levels }),
+        el("td", { text: d && d.indicators ? levels(d.indicators) : "—" }),
         el("td", { class: "num", text: `${r.duration_s.toFixed(1)} s` })));
     }
     cursor = page.next_cursor;

@@ -2,7 +2,7 @@
 // to the chart's width and again on every zoom; fault-frequency cursors; the diagnosis.
 "use strict";
 (async function () {
-  const { api, el, header, status, verdict, pct, num, when, size, flags,
+  const { api, el, header, status, verdict, pct, num, when, size, levels, flags,
     traceChart, zoomForm, FAMILY_COLOURS, FAMILY_NAMES } = BCM;
   const session = await header(null);
   const recordId = window.location.pathname.split("/").filter(Boolean).pop();
@@ -31,10 +31,7 @@
     row("Size basis", d && d.size_basis ? d.size_basis : "—");
     row("Quality", flags(detail.quality_flags));
     row("Notes", d && d.notes && d.notes.length ? el("ul", {}, ...d.notes.map((n) => el("li", { text: n }))) : "—");
-    if (d && d.indicators) {
-      row("Levels", Object.entries(d.indicators).filter(([, v]) => v !== null)
-        .map(([k, v]) => `${k}: ${typeof v === "number" ? v.toPrecision(4) : v}`).join(", ") || "—");
-    }
+    if (d && d.indicators) row("Levels", levels(d.indicators));
     row("Shaft speed", `${num(detail.shaft_speed_hz, 3)} Hz (${num(detail.shaft_speed_hz * 60, 1)} rpm, ${detail.speed_source})`);
     row("Bearing", record.bearing);
     row("Demodulation band", d && d.band_hz ? `${num(d.band_hz[0], 0)}–${num(d.band_hz[1], 0)} Hz` : "—");
