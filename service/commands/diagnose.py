@@ -45,8 +45,17 @@ def _human(result: dict[str, Any], path: Path, fs_hz: float, n_samples: int) -> 
         span = "" if not interval else f" (80 % interval {interval[0]:.2f}-{interval[1]:.2f})"
         lines.append(f"  size {result['size_mm']:.2f} mm{span}")
     elif result.get("size_below_resolution"):
-        lines.append(f"  size below resolution: smaller than {result['size_resolution_mm']:.2f} mm")
-    for line in result.get("evidence", [])[:6]:
+        # the bound is the interval's top; the resolution is the least size the record
+        # separates, which a defect whose entry shows no event can exceed
+        bound = (result.get("size_interval_mm") or [None, None])[1]
+        if bound is not None:
+            lines.append(
+                f"  size not resolved: below {bound:.2f} mm (this record separates sizes "
+                f">= {result['size_resolution_mm']:.2f} mm)"
+            )
+    # the called family's lines first, then the other families that count
+    evidence = sorted(result.get("evidence", []), key=lambda e: e["family"] != verdict)
+    for line in evidence:
         found = line.get("found_hz")
         snr = line.get("snr_db")
         lines.append(

@@ -108,8 +108,21 @@ def test_human_summary(
     assert code == 0
     assert out.startswith("rec.npz: outer (confidence ")
     assert "24000 samples at 12000 Hz" in out and "BPFO 107." in out
-    # one impulse per pass: the size is a bound
-    assert "size below resolution: smaller than " in out
+    # one impulse per pass: the size is a bound, the top of the JSON's interval
+    _, as_json, _ = run(
+        capsys, "diagnose", str(path), "--bearing", "6205", "--no-model-matching", "--json"
+    )
+    result = json.loads(as_json)
+    bound, resolution = result["size_interval_mm"][1], result["size_resolution_mm"]
+    assert result["size_below_resolution"] and result["size_interval_mm"][0] == 0.0
+    assert (
+        f"size not resolved: below {bound:.2f} mm (this record separates sizes >= "
+        f"{resolution:.2f} mm)" in out
+    )
+    # every line of the evidence, the called family's first
+    evidence = [ln for ln in out.splitlines() if ": expected " in ln]
+    assert len(evidence) == len(result["evidence"])
+    assert evidence[0].startswith("  outer x1: expected ")
 
 
 def test_fs_hz_contradicting_the_file_exits_2(
