@@ -5,15 +5,17 @@ probability) rank evidence but are not probabilities of being right: a
 spectrum full of machine lines, a nominal speed that is far off or a short
 record make a strong statistic less trustworthy. ``calibrated_confidence``
 maps the statistics of a verdict to the probability that it is right with a
-logistic model (Platt 1999) per kind of verdict, fitted once on a simulated
+logistic model (Platt 1999) per kind of verdict, fitted on a simulated
 bank (``make_bank``) that spans what real machines show: bearings with fault
 orders near whole shaft orders, speeds, SNRs down to -15 dB, slip 0-3 %,
 wrong nominal speeds, shaft harmonics and their sidebands, line-frequency and
 gear lines, resonances, knocks, healthy machines full of discrete lines.
 
 The coefficients below are the output of ``bearing-cm calibrate`` (seed and
-size as in ``BANK_SEED``, ``BANK_SIZE``); they were fixed before any real
-record was scored, and no real record takes part in them.
+size as in ``BANK_SEED``, ``BANK_SIZE``) for this version of the diagnosis: the
+bank, the features and the prior were fixed before any real record was scored,
+the coefficients are fitted again on that bank when the diagnosis changes, and
+no real record takes part in them.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ PRIOR_RIDGE = 1.0 / 2.5**2
 
 # Logistic coefficients (intercept first) over ``features``; fitted by
 # ``fit_calibration`` on ``make_bank(BANK_SEED, BANK_SIZE)``.
-FAULT_COEFFICIENTS = (-3.0377, 0.8629, -0.1383, -0.2537, -0.7126, 2.5122)
+FAULT_COEFFICIENTS = (-2.8599, 0.5592, 0.1688, -0.2279, -0.7216, 2.4356)
 HEALTHY_COEFFICIENTS = (0.9113, -0.2869, 0.1324, -0.1655)
 
 

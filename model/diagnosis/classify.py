@@ -417,6 +417,11 @@ def _weigh(scan: BandScan, specs: tuple[FamilySpec, ...], fr: float, tol: float)
     explaining = _race_comb_explaining_ball(sig, weak, evidence, n_searches, scan.segment_s)
     if explaining is not None:
         weak["ball"] = f"significant only through lines of the {explaining} race comb"
+    for family, by in _explained_by_stronger(sig, weak, evidence, n_searches, scan.segment_s):
+        weak[family] = (
+            f"significant only through lines of the {by} fault's harmonic series "
+            f"(k x {evidence[by].found_fault_hz:.2f} Hz and its comb)"
+        )
     return _View(sig=sig, weak=weak, decoy_p=decoy_p)
 
 
@@ -493,23 +498,79 @@ def _race_comb_explaining_ball(
     if ball is None or sig.get("ball", 0.0) < threshold or "ball" in weak or not ball.term_hz:
         return None
     f = np.asarray(ball.term_hz)
-    ratios = np.asarray(ball.term_scores)
     explained = np.zeros(f.size, dtype=bool)
     by: dict[str, int] = {}
     for family in ("outer", "inner"):
         race = evidence.get(family)
         if race is None or not race.term_hz or race.log10_p > math.log10(ROBUST_P):
             continue
-        near = np.min(np.abs(f[:, None] - np.asarray(race.term_hz)[None, :]), axis=1)
-        hit = near <= 1.0 / segment_s
+        hit = _near(f, np.asarray(race.term_hz), segment_s)
         by[family] = int((hit & ~explained).sum())
         explained |= hit
-    if not explained.any():
-        return None
-    log10_p = log10_p_at(ball, float(np.where(explained, 1.0, ratios).sum()))
-    if _significance(log10_p, n_searches) >= threshold:
+    if not explained.any() or _significant_without(ball, explained, n_searches):
         return None
     return max(by, key=lambda k: by[k])
+
+
+def _near(terms: np.ndarray, lines: np.ndarray, segment_s: float) -> np.ndarray:
+    """Which ``terms`` lie within one SES bin (``1 / segment_s``) of one of ``lines``."""
+    return np.min(np.abs(terms[:, None] - lines[None, :]), axis=1) <= 1.0 / segment_s
+
+
+def _significant_without(ev: FamilyEvidence, explained: np.ndarray, n_searches: int) -> bool:
+    """Whether ``ev`` stays significant with its ``explained`` terms at their noise mean
+    (the same statistic and search correction)."""
+    statistic = float(np.where(explained, 1.0, np.asarray(ev.term_scores)).sum())
+    return _significance(log10_p_at(ev, statistic), n_searches) >= _THRESHOLD
+
+
+def _explained_by_stronger(
+    sig: dict[str, float],
+    weak: dict[str, str],
+    evidence: dict[str, FamilyEvidence],
+    n_searches: int,
+    segment_s: float,
+) -> list[tuple[str, str]]:
+    """Families significant only through lines a stronger family's fault explains.
+
+    A fault rings every harmonic of its rate, not only the few its comb tests: on a
+    6205, 2 x BPFI = 10.83 f_r lies within 0.7 % (the slip range) of 3 x BPFO, so an
+    inner-race fault's k BPFI lines make an outer-race comb "significant" through its
+    3rd and 6th harmonics. Strongest first, each family that counts explains the
+    terms of every weaker one lying within one SES bin of its harmonic series
+    ``k f*`` (its fitted fundamental, as far as the weaker comb reaches) or of its own
+    comb's terms (sidebands); the weaker statistic is recomputed with those terms at
+    their noise mean, under the same search correction. Returns ``(family, by)`` for
+    each family no longer significant; a family keeps what its own lines show (two
+    faults at once stay two).
+    """
+    counting = sorted(
+        (f for f, v in sig.items() if v >= _THRESHOLD and f not in weak and f in evidence),
+        key=lambda f: sig[f],
+        reverse=True,
+    )
+    out: list[tuple[str, str]] = []
+    for i, family in enumerate(counting):
+        ev = evidence[family]
+        if not ev.term_hz:
+            continue
+        terms = np.asarray(ev.term_hz)
+        explained = np.zeros(terms.size, dtype=bool)
+        by: dict[str, int] = {}
+        for stronger in counting[:i]:
+            if stronger in dict(out):
+                continue  # explained away itself: it explains nothing
+            g = evidence[stronger]
+            f_star = g.found_fault_hz
+            series = f_star * np.arange(1, int(terms.max() / f_star) + 2)
+            hit = _near(terms, np.concatenate([series, np.asarray(g.term_hz)]), segment_s)
+            hit &= ~explained
+            if hit.any():
+                by[stronger] = int(hit.sum())
+                explained |= hit
+        if explained.any() and not _significant_without(ev, explained, n_searches):
+            out.append((family, max(by, key=lambda k: by[k])))
+    return out
 
 
 def _same_carriers(a: FamilyEvidence, b: FamilyEvidence, segment_s: float) -> bool:

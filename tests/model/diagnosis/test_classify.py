@@ -121,6 +121,36 @@ def test_impulse_train_at_a_shaft_harmonic_is_no_fault(rng) -> None:
     assert d.verdict in ("healthy", "no_call")
 
 
+def test_an_inner_race_faults_harmonics_do_not_make_the_outer_race_count(rng) -> None:
+    """On a 6205, 2 x BPFI = 10.83 f_r lies within the slip range of 3 x BPFO: an
+    inner-race fault's own lines make the outer comb significant through its 3rd and
+    6th harmonics. That family must not count, nor show as evidence, and say why."""
+    x = _fault_record(rng, BEARINGS[0], 1797.0, "inner", snr_db=-5.0)
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing(BEARINGS[0]), shaft_speed_hz=1797.0 / 60.0,
+        model_matching=False,
+    )  # fmt: skip
+    assert d.verdict == "inner"
+    assert d.significance["outer"] > 3.0  # significant by its lines ...
+    assert d.weak["outer"].startswith("significant only through lines of the inner fault's")
+    assert {e.family for e in d.evidence} == {"inner"}  # ... which are the inner fault's
+    assert any(n.startswith("outer: significant only through lines of the inner") for n in d.notes)
+
+
+def test_two_faults_at_once_each_keep_their_own_lines(rng) -> None:
+    """An outer- and an inner-race fault together: the outer comb shares two harmonics
+    with the inner fault's series, but its others stand out on their own."""
+    fr = 1797.0 / 60.0
+    x = _fault_record(rng, BEARINGS[0], 1797.0, "inner", snr_db=-5.0) + _fault_record(
+        rng, BEARINGS[0], 1797.0, "outer", snr_db=-5.0
+    )
+    d = diagnose(
+        x, fs_hz=FS, geometry=get_bearing(BEARINGS[0]), shaft_speed_hz=fr, model_matching=False
+    )
+    assert "outer" not in d.weak and "inner" not in d.weak
+    assert {"outer", "inner"} <= {e.family for e in d.evidence}
+
+
 def _knock(rng, n: int, peak: float) -> np.ndarray:
     """One knock: 20 ms of a 4.2 kHz ringing at ``peak``, somewhere mid-record."""
     t = np.arange(int(0.02 * FS)) / FS

@@ -68,12 +68,9 @@ def test_confident_calls_are_right(evaluation) -> None:  # type: ignore[no-untyp
     assert cal["confident_accuracy"] >= 0.95
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known limit: right fault calls come out at 0.87-0.95 (the bank's ceiling) and "
-    "Normal_1200 at about 0.8: ECE about 0.10",
-)
 def test_expected_calibration_error_is_at_most_0p08(evaluation) -> None:  # type: ignore[no-untyped-def]
+    # Ten equal bins: the wrong Normal_1200 call sits just above the 0.8 edge, in the bin
+    # of two right calls; just below it, alone in its bin, it would fail this.
     assert evaluation["calibration"]["ece"] <= 0.08
 
 
