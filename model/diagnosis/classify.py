@@ -493,9 +493,8 @@ def _race_comb_explaining_ball(
     counted at its noise mean, under the same search correction. ``None`` when the
     ball comb stays significant (or is not significant to begin with).
     """
-    threshold = _THRESHOLD
     ball = evidence.get("ball")
-    if ball is None or sig.get("ball", 0.0) < threshold or "ball" in weak or not ball.term_hz:
+    if ball is None or sig.get("ball", 0.0) < _THRESHOLD or "ball" in weak or not ball.term_hz:
         return None
     f = np.asarray(ball.term_hz)
     explained = np.zeros(f.size, dtype=bool)
@@ -545,21 +544,18 @@ def _explained_by_stronger(
     faults at once stay two).
     """
     counting = sorted(
-        (f for f, v in sig.items() if v >= _THRESHOLD and f not in weak and f in evidence),
+        (f for f, v in sig.items() if v >= _THRESHOLD and f not in weak),
         key=lambda f: sig[f],
         reverse=True,
     )
     out: list[tuple[str, str]] = []
-    for i, family in enumerate(counting):
+    explainers: list[str] = []  # the stronger families that still count
+    for family in counting:
         ev = evidence[family]
-        if not ev.term_hz:
-            continue
         terms = np.asarray(ev.term_hz)
         explained = np.zeros(terms.size, dtype=bool)
         by: dict[str, int] = {}
-        for stronger in counting[:i]:
-            if stronger in dict(out):
-                continue  # explained away itself: it explains nothing
+        for stronger in explainers if terms.size else ():
             g = evidence[stronger]
             f_star = g.found_fault_hz
             series = f_star * np.arange(1, int(terms.max() / f_star) + 2)
@@ -570,6 +566,8 @@ def _explained_by_stronger(
                 explained |= hit
         if explained.any() and not _significant_without(ev, explained, n_searches):
             out.append((family, max(by, key=lambda k: by[k])))
+        else:
+            explainers.append(family)
     return out
 
 

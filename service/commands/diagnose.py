@@ -47,12 +47,10 @@ def _human(result: dict[str, Any], path: Path, fs_hz: float, n_samples: int) -> 
     elif result.get("size_below_resolution"):
         # the bound is the interval's top; the resolution is the least size the record
         # separates, which a defect whose entry shows no event can exceed
-        bound = (result.get("size_interval_mm") or [None, None])[1]
-        if bound is not None:
-            lines.append(
-                f"  size not resolved: below {bound:.2f} mm (this record separates sizes "
-                f">= {result['size_resolution_mm']:.2f} mm)"
-            )
+        lines.append(
+            f"  size not resolved: below {result['size_interval_mm'][1]:.2f} mm (this record "
+            f"separates sizes >= {result['size_resolution_mm']:.2f} mm)"
+        )
     # the called family's lines first, then the other families that count
     evidence = sorted(result.get("evidence", []), key=lambda e: e["family"] != verdict)
     for line in evidence:

@@ -11,8 +11,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -20,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from service.commands._common import bearing_geometry, fail, finite_float, positive_float
+from service.files import replacing
 
 _COMMAND = "simulate"
 # The signature library's defect depth (model.diagnosis.signatures.DEFECT_DEPTH_M): deep
@@ -55,14 +54,8 @@ def _write_npz(path: Path, result: Any, rpm: float) -> None:
         "y": result.acceleration_y,
     }
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with replacing(path, binary=True) as f:
+        np.savez(f, **arrays)
 
 
 def _human(summary: dict[str, Any]) -> str:

@@ -17,15 +17,12 @@ each file's own ``X...RPM`` where it has one, else the nominal speed of its moto
 from __future__ import annotations
 
 import csv
-import io
-import os
 import re
-import tempfile
-from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 from service.evaluation.dataset import MANIFEST
+from service.files import replacing
 
 # Nominal motor speed at each motor load (hp), rev/min, as the download pages give it.
 NOMINAL_RPM = {0: 1797.0, 1: 1772.0, 2: 1750.0, 3: 1730.0}
@@ -56,85 +53,60 @@ class CwruFile:
         return "normal baseline" if self.label == "healthy" else _GROUP[(self.fs_hz, self.end)]
 
 
-def _files() -> dict[int, CwruFile]:
-    """The listing, four loads (0-3 hp) per condition unless the numbers say otherwise."""
-    out: dict[int, CwruFile] = {}
-
-    def add(
-        fs_khz: int,
-        end: str,
-        label: str,
-        size_in: float | None,
-        numbers: Iterable[int],
-        position: str = "",
-        loads: Iterable[int] = (0, 1, 2, 3),
-    ) -> None:
-        for number, load in zip(numbers, loads, strict=True):
-            out[number] = CwruFile(number, fs_khz * 1000.0, end, label, size_in, position, load)
-
-    add(48, "DE", "healthy", None, range(97, 101))
-    for fs_khz, table in (
-        (
-            12,
-            (
-                ("inner", 0.007, (105, 106, 107, 108), ""),
-                ("ball", 0.007, (118, 119, 120, 121), ""),
-                ("outer", 0.007, (130, 131, 132, 133), "6"),
-                ("outer", 0.007, (144, 145, 146, 147), "3"),
-                ("outer", 0.007, (156, 158, 159, 160), "12"),
-                ("inner", 0.014, (169, 170, 171, 172), ""),
-                ("ball", 0.014, (185, 186, 187, 188), ""),
-                ("outer", 0.014, (197, 198, 199, 200), "6"),
-                ("inner", 0.021, (209, 210, 211, 212), ""),
-                ("ball", 0.021, (222, 223, 224, 225), ""),
-                ("outer", 0.021, (234, 235, 236, 237), "6"),
-                ("outer", 0.021, (246, 247, 248, 249), "3"),
-                ("outer", 0.021, (258, 259, 260, 261), "12"),
-                ("inner", 0.028, (3001, 3002, 3003, 3004), ""),
-                ("ball", 0.028, (3005, 3006, 3007, 3008), ""),
-            ),
-        ),
-        (
-            48,
-            (
-                ("inner", 0.007, (109, 110, 111, 112), ""),
-                ("ball", 0.007, (122, 123, 124, 125), ""),
-                ("outer", 0.007, (135, 136, 137, 138), "6"),
-                ("outer", 0.007, (148, 149, 150, 151), "3"),
-                ("outer", 0.007, (161, 162, 163, 164), "12"),
-                ("inner", 0.014, (174, 175, 176, 177), ""),
-                ("ball", 0.014, (189, 190, 191, 192), ""),
-                ("outer", 0.014, (201, 202, 203, 204), "6"),
-                ("inner", 0.021, (213, 214, 215, 217), ""),
-                ("ball", 0.021, (226, 227, 228, 229), ""),
-                ("outer", 0.021, (238, 239, 240, 241), "6"),
-                ("outer", 0.021, (250, 251, 252, 253), "3"),
-                ("outer", 0.021, (262, 263, 264, 265), "12"),
-            ),
-        ),
-    ):
-        for label, size_in, numbers, position in table:
-            add(fs_khz, "DE", label, size_in, numbers, position)
-    for label, size_in, numbers, position, loads in (
-        ("inner", 0.007, (278, 279, 280, 281), "", (0, 1, 2, 3)),
-        ("ball", 0.007, (282, 283, 284, 285), "", (0, 1, 2, 3)),
-        ("outer", 0.007, (294, 295, 296, 297), "6", (0, 1, 2, 3)),
-        ("outer", 0.007, (298, 299, 300, 301), "3", (0, 1, 2, 3)),
-        ("outer", 0.007, (302, 305, 306, 307), "12", (0, 1, 2, 3)),
-        ("inner", 0.014, (274, 275, 276, 277), "", (0, 1, 2, 3)),
-        ("ball", 0.014, (286, 287, 288, 289), "", (0, 1, 2, 3)),
-        ("outer", 0.014, (313,), "6", (0,)),
-        ("outer", 0.014, (310, 309, 311, 312), "3", (0, 1, 2, 3)),
-        ("inner", 0.021, (270, 271, 272, 273), "", (0, 1, 2, 3)),
-        ("ball", 0.021, (290, 291, 292, 293), "", (0, 1, 2, 3)),
-        ("outer", 0.021, (315,), "6", (0,)),
-        ("outer", 0.021, (316, 317, 318), "3", (1, 2, 3)),
-    ):
-        add(12, "FE", label, size_in, numbers, position, loads)
-    return out
+# (kHz, end, label, fault size in, outer-race position, file number at 0, 1, 2, 3 hp);
+# None where the data centre has no file at that load.
+_LISTING: tuple[tuple[int, str, str, float | None, str, tuple[int | None, ...]], ...] = (
+    (48, "DE", "healthy", None, "", (97, 98, 99, 100)),
+    (12, "DE", "inner", 0.007, "", (105, 106, 107, 108)),
+    (12, "DE", "ball", 0.007, "", (118, 119, 120, 121)),
+    (12, "DE", "outer", 0.007, "6", (130, 131, 132, 133)),
+    (12, "DE", "outer", 0.007, "3", (144, 145, 146, 147)),
+    (12, "DE", "outer", 0.007, "12", (156, 158, 159, 160)),
+    (12, "DE", "inner", 0.014, "", (169, 170, 171, 172)),
+    (12, "DE", "ball", 0.014, "", (185, 186, 187, 188)),
+    (12, "DE", "outer", 0.014, "6", (197, 198, 199, 200)),
+    (12, "DE", "inner", 0.021, "", (209, 210, 211, 212)),
+    (12, "DE", "ball", 0.021, "", (222, 223, 224, 225)),
+    (12, "DE", "outer", 0.021, "6", (234, 235, 236, 237)),
+    (12, "DE", "outer", 0.021, "3", (246, 247, 248, 249)),
+    (12, "DE", "outer", 0.021, "12", (258, 259, 260, 261)),
+    (12, "DE", "inner", 0.028, "", (3001, 3002, 3003, 3004)),
+    (12, "DE", "ball", 0.028, "", (3005, 3006, 3007, 3008)),
+    (48, "DE", "inner", 0.007, "", (109, 110, 111, 112)),
+    (48, "DE", "ball", 0.007, "", (122, 123, 124, 125)),
+    (48, "DE", "outer", 0.007, "6", (135, 136, 137, 138)),
+    (48, "DE", "outer", 0.007, "3", (148, 149, 150, 151)),
+    (48, "DE", "outer", 0.007, "12", (161, 162, 163, 164)),
+    (48, "DE", "inner", 0.014, "", (174, 175, 176, 177)),
+    (48, "DE", "ball", 0.014, "", (189, 190, 191, 192)),
+    (48, "DE", "outer", 0.014, "6", (201, 202, 203, 204)),
+    (48, "DE", "inner", 0.021, "", (213, 214, 215, 217)),
+    (48, "DE", "ball", 0.021, "", (226, 227, 228, 229)),
+    (48, "DE", "outer", 0.021, "6", (238, 239, 240, 241)),
+    (48, "DE", "outer", 0.021, "3", (250, 251, 252, 253)),
+    (48, "DE", "outer", 0.021, "12", (262, 263, 264, 265)),
+    (12, "FE", "inner", 0.007, "", (278, 279, 280, 281)),
+    (12, "FE", "ball", 0.007, "", (282, 283, 284, 285)),
+    (12, "FE", "outer", 0.007, "6", (294, 295, 296, 297)),
+    (12, "FE", "outer", 0.007, "3", (298, 299, 300, 301)),
+    (12, "FE", "outer", 0.007, "12", (302, 305, 306, 307)),
+    (12, "FE", "inner", 0.014, "", (274, 275, 276, 277)),
+    (12, "FE", "ball", 0.014, "", (286, 287, 288, 289)),
+    (12, "FE", "outer", 0.014, "6", (313, None, None, None)),
+    (12, "FE", "outer", 0.014, "3", (310, 309, 311, 312)),
+    (12, "FE", "inner", 0.021, "", (270, 271, 272, 273)),
+    (12, "FE", "ball", 0.021, "", (290, 291, 292, 293)),
+    (12, "FE", "outer", 0.021, "6", (315, None, None, None)),
+    (12, "FE", "outer", 0.021, "3", (None, 316, 317, 318)),
+)
 
 
-CWRU_FILES: dict[int, CwruFile] = _files()
+CWRU_FILES: dict[int, CwruFile] = {
+    number: CwruFile(number, khz * 1000.0, end, label, size_in, position, load)
+    for khz, end, label, size_in, position, numbers in _LISTING
+    for load, number in enumerate(numbers)
+    if number is not None
+}
 
 MANIFEST_COLUMNS = (
     "file",
@@ -222,7 +194,7 @@ def write_cwru_manifest(directory: str | Path, *, overwrite: bool = False) -> Cw
             f"no CWRU .mat file in {str(root)!r} (files named by their number, as 105.mat)"
         )
     rows.sort(key=lambda r: int(r["cwru_number"]))
-    _write_atomically(target, rows)
+    _write_manifest(target, rows)
     return CwruManifest(path=target, rows=tuple(rows), skipped=tuple(skipped))
 
 
@@ -245,16 +217,8 @@ def _row(name: str, entry: CwruFile, file_rpm: float | None) -> dict[str, str]:
     }
 
 
-def _write_atomically(target: Path, rows: list[dict[str, str]]) -> None:
-    text = io.StringIO()
-    writer = csv.DictWriter(text, fieldnames=MANIFEST_COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=".manifest-", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as out:
-            out.write(text.getvalue())
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def _write_manifest(target: Path, rows: list[dict[str, str]]) -> None:
+    with replacing(target) as out:
+        writer = csv.DictWriter(out, fieldnames=MANIFEST_COLUMNS, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)

@@ -13,11 +13,11 @@ import contextlib
 import fcntl
 import hashlib
 import json
-import os
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+
+from service.files import replacing
 
 
 class DirectorySignatureStore:
@@ -40,16 +40,8 @@ class DirectorySignatureStore:
 
     def put(self, key: str, value: dict[str, Any]) -> None:
         """Store ``value`` under ``key`` (atomically: a temporary file renamed)."""
-        target = self._path(key, ".json")
-        fd, tmp = tempfile.mkstemp(dir=self.root, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as out:
-                json.dump(value, out)
-            os.replace(tmp, target)
-        except BaseException:
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(tmp)
-            raise
+        with replacing(self._path(key, ".json")) as out:
+            json.dump(value, out)
 
     @contextlib.contextmanager
     def building(self, key: str) -> Iterator[None]:

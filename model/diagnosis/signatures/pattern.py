@@ -95,12 +95,11 @@ def patterns(
     n_fft = sfft.next_fast_len(n_time)
     spectrum = sfft.rfft(excitations, n=n_fft, axis=-1)
     spectrum *= _analytic_gain(n_fft, float(highpass_hz), float(fs_hz))
-    one_sided = np.zeros((*spectrum.shape[:-1], n_fft), dtype=complex)
-    one_sided[..., : spectrum.shape[-1]] = spectrum
+    # the negative frequencies left at zero: ifft pads the one-sided bins to n_fft
+    analytic = sfft.ifft(spectrum, n=n_fft, axis=-1, overwrite_x=True)[..., :n_time]
     del spectrum
-    analytic = sfft.ifft(one_sided, axis=-1, overwrite_x=True)[..., :n_time]
     envelope = analytic.real**2 + analytic.imag**2
-    del analytic, one_sided
+    del analytic
     # The lines of interest lie below (N + 1) f_fault + f_mod: resample to a rate 8 times
     # that (the band kept whole, nothing above it) before the direct projections, which
     # cost O(n) each.

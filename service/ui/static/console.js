@@ -99,14 +99,15 @@ const BCM = (function () {
     crest_factor: ["crest factor", ""], kurtosis: ["kurtosis", ""],
     rms_velocity_mm_s: ["RMS velocity", "mm/s"], envelope_rms_m_s2: ["envelope RMS", "m/s²"],
     iso20816_zone: ["ISO 20816-3 zone", ""] };
+  const level = (key) => LEVELS[key] || [key, ""];
   // a chart legend's name of one indicator: "RMS (m/s²)"
   function levelLabel(key) {
-    const [name, unit] = LEVELS[key] || [key, ""];
+    const [name, unit] = level(key);
     return unit ? `${name} (${unit})` : name;
   }
   function levels(indicators) {
     const parts = Object.entries(indicators || {}).filter(([, v]) => v !== null).map(([k, v]) => {
-      const [name, unit] = LEVELS[k] || [k, ""];
+      const [name, unit] = level(k);
       const value = typeof v === "number" ? Number(v.toPrecision(4)).toString() : v;
       return `${name} ${value}${unit ? ` ${unit}` : ""}`;
     });
