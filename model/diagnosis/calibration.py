@@ -36,10 +36,12 @@ FAULT_LABELS = ("outer", "inner", "ball")
 # a weakly informative prior): it keeps a verdict kind that the bank separates almost
 # perfectly from getting coefficients, and confidences, without bound.
 PRIOR_RIDGE = 1.0 / 2.5**2
+# Knots of the winner's log10(1 + significance) in the fault model: round decades.
+_KNOTS = (2.0, 3.0)
 
 # Logistic coefficients (intercept first) over ``features``; fitted by
 # ``fit_calibration`` on ``make_bank(BANK_SEED, BANK_SIZE)``.
-FAULT_COEFFICIENTS = (-2.8599, 0.5592, 0.1688, -0.2279, -0.7216, 2.4356)
+FAULT_COEFFICIENTS = (-1.0639, -0.18, -0.8397, 2.2084, 1.054, 4.761)
 HEALTHY_COEFFICIENTS = (0.9113, -0.2869, 0.1324, -0.1655)
 
 
@@ -53,9 +55,14 @@ def features(
 ) -> np.ndarray:
     """The calibration model's inputs for one verdict (intercept term included).
 
-    Fault verdicts: ``log10(1 + s_win)``, ``log10(1 + s_win - s_next)`` (the
-    lead over the runner-up family), speed confirmed (0/1),
-    ``log10(revolutions)``, ``-log10`` of the decoy p-value. Healthy: the
+    Fault verdicts: speed confirmed (0/1), ``log10(revolutions)``, ``-log10`` of
+    the decoy p-value, and the winner's ``l = log10(1 + s_win)`` as two hinges,
+    ``max(l - 2, 0)`` and ``max(l - 3, 0)``. On the bank the share of right calls
+    does not grow with ``s_win`` up to about 100, then rises to nearly all above
+    1000: one linear term in ``l`` cannot follow that (it left the strongest calls
+    under-confident and those near 300 over-confident), and the lead over the
+    runner-up family added nothing once the hinges were there. With positive
+    hinge coefficients the confidence never falls as the evidence grows. Healthy: the
     strongest family's ``s`` (how close it came to the threshold), speed
     confirmed, ``log10(revolutions)``. ``significance`` holds the families that
     count.
@@ -64,17 +71,15 @@ def features(
     revs = math.log10(max(n_revolutions, 1.0))
     refined = 1.0 if speed_refined else 0.0
     if verdict in FAULT_LABELS:
-        s_win = min(significance.get(verdict, 0.0), 1e4)
-        s_next = max((v for k, v in significance.items() if k != verdict), default=0.0)
-        lead = max(s_win - s_next, 0.0)
+        level = math.log10(1 + min(significance.get(verdict, 0.0), 1e4))
         return np.array(
             [
                 1.0,
-                math.log10(1 + s_win),
-                math.log10(1 + lead),
                 refined,
                 revs,
                 -math.log10(min(max(decoy_p, 1e-6), 1.0)),
+                max(level - _KNOTS[0], 0.0),
+                max(level - _KNOTS[1], 0.0),
             ]
         )
     return np.array([1.0, min(ranked[0], 10.0), refined, revs])

@@ -10,7 +10,8 @@ The bank's own figures are in-sample: the coefficients were fitted to those very
 verdicts. ``--holdout-seed`` also diagnoses a second bank of the same size drawn from
 another seed and gives the fitted model's figures on it (ECE, Brier score, log loss,
 wrong calls at >= 0.9), which is what a change of the bank or of the features should be
-judged on.
+judged on. ``--rows`` and ``--holdout-rows`` refit and score on diagnoses that
+``--save-rows`` kept, so a change of the features alone needs no bank run.
 """
 
 from __future__ import annotations
@@ -44,6 +45,11 @@ def register(sub: Any) -> None:
         type=int,
         default=None,
         help="also score the fitted model on a second bank of this seed (out of sample)",
+    )
+    p.add_argument(
+        "--holdout-rows",
+        metavar="FILE.json",
+        help="score the fitted model on a second bank's saved diagnoses (no run)",
     )
     p.set_defaults(func=_run)
 
@@ -183,18 +189,27 @@ def _run(args: argparse.Namespace) -> int:
             "bearing-cm calibrate: --holdout-seed must differ from the bank seed", file=sys.stderr
         )
         return 2
-    if args.rows:
-        with open(args.rows, encoding="utf-8") as f:
-            rows = json.load(f)
-    else:
-        rows = run_bank(seed, n, args.workers)
+    if args.holdout_rows and args.holdout_seed is not None:
+        print(
+            "bearing-cm calibrate: give --holdout-seed or --holdout-rows, not both",
+            file=sys.stderr,
+        )
+        return 2
+    rows = _load(args.rows) if args.rows else run_bank(seed, n, args.workers)
     if args.save_rows:
         with open(args.save_rows, "w", encoding="utf-8") as f:
             json.dump(rows, f)
-    holdout = None if args.holdout_seed is None else run_bank(args.holdout_seed, n, args.workers)
+    if args.holdout_rows:
+        holdout = _load(args.holdout_rows)
+    elif args.holdout_seed is not None:
+        holdout = run_bank(args.holdout_seed, n, args.workers)
+    else:
+        holdout = None
     result = {"seed": seed, **fit(rows, holdout)}
     if holdout is not None:
         result["holdout"]["seed"] = args.holdout_seed
+        if args.holdout_rows:
+            result["holdout"]["rows"] = args.holdout_rows
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -208,7 +223,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"no_call: {result['no_call']} of {result['n_records']}")
         held = result.get("holdout")
         if held is not None:
-            print(f"held-out bank (seed {held['seed']}, {held['n_records']} records):")
+            source = held.get("rows") or f"seed {held['seed']}"
+            print(f"held-out bank ({source}, {held['n_records']} records):")
             for kind in ("fault", "healthy"):
                 print(
                     f"  {kind}: " + ("no verdicts" if held[kind] is None else _figures(held[kind]))
@@ -223,6 +239,13 @@ def _run(args: argparse.Namespace) -> int:
         )
         else 1
     )
+
+
+def _load(path: str) -> list[dict[str, Any]]:
+    """Bank diagnoses that ``--save-rows`` wrote."""
+    with open(path, encoding="utf-8") as f:
+        rows: list[dict[str, Any]] = json.load(f)
+    return rows
 
 
 def _figures(r: dict[str, Any]) -> str:

@@ -61,3 +61,30 @@ def test_a_held_out_bank_scores_the_fitted_model_out_of_sample(
 def test_a_held_out_bank_of_the_fitted_seed_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["calibrate", "--n", "2", "--holdout-seed", str(BANK_SEED)]) == 2
     assert "--holdout-seed must differ" in capsys.readouterr().err
+
+
+def test_saved_held_out_rows_score_like_the_bank_they_came_from(
+    saved_bank: tuple[Path, dict[str, Any]], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rows_file, _ = saved_bank
+    held_file = tmp_path / "held.json"
+    run = ["calibrate", "--rows", str(rows_file), "--n", "6", "--json"]
+    assert main([*run, "--holdout-seed", "7"]) == 0
+    scored_by_run = json.loads(capsys.readouterr().out)["holdout"]
+    # the same held-out bank, diagnosed once and saved, scores the same without a run
+    assert main(["calibrate", "--seed", "7", "--n", "6", "--save-rows", str(held_file)]) == 0
+    capsys.readouterr()
+    assert main([*run, "--holdout-rows", str(held_file)]) == 0
+    scored_from_file = json.loads(capsys.readouterr().out)["holdout"]
+    assert scored_from_file.pop("rows") == str(held_file)
+    assert scored_from_file.pop("seed") is None and scored_by_run.pop("seed") == 7
+    assert scored_from_file == scored_by_run
+
+
+def test_a_held_out_seed_and_held_out_rows_together_are_refused(
+    saved_bank: tuple[Path, dict[str, Any]], capsys: pytest.CaptureFixture[str]
+) -> None:
+    rows_file, _ = saved_bank
+    args = ["calibrate", "--rows", str(rows_file), "--holdout-rows", str(rows_file)]
+    assert main([*args, "--holdout-seed", "7"]) == 2
+    assert "not both" in capsys.readouterr().err

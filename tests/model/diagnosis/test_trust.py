@@ -332,9 +332,12 @@ def test_fit_calibration_recovers_a_known_logistic_model() -> None:
 def test_confidence_is_zero_for_no_call_and_monotone_in_significance() -> None:
     kw = {"speed_refined": True, "n_revolutions": 300.0, "decoy_p": 0.01}
     assert calibrated_confidence("no_call", {}, **kw) == 0.0
-    weak = calibrated_confidence("outer", {"outer": 4.0}, **kw)
-    strong = calibrated_confidence("outer", {"outer": 40.0}, **kw)
-    assert 0.0 < weak < strong < 1.0
+    c = [calibrated_confidence("outer", {"outer": s}, **kw) for s in (4.0, 40.0, 400.0, 4000.0)]
+    # flat while the bank's share of right calls is (below ~100), rising beyond
+    assert 0.0 < c[0] <= c[1] < c[2] < c[3] < 1.0
+    # a runner-up family changes nothing once the winner is chosen
+    with_runner_up = calibrated_confidence("outer", {"outer": 400.0, "inner": 300.0}, **kw)
+    assert with_runner_up == c[2]
 
 
 def _coincident(race: str) -> BearingGeometry:
