@@ -9,9 +9,13 @@ other, and takes ``dt`` as the separation of two significant onsets that each ha
 the passes repeats, the stronger the later: the exit's impact rings the band more than
 the ball's unloading into the defect (the simulator's entry rises by about a quarter of
 its exit; Sawalhi & Randall 2011), and a strong onset followed by a weaker one is an
-impact and its echo in the structure. Separable delays lie between ``4 / B`` (two
-onset widths for each onset, B the band width) and 0.4 fault periods (the next pass).
-The constants were set on simulated records only.
+impact and its echo in the structure. The two must also be two events: the first
+rings down (to ``e^-2`` of its height, the ringing time's criterion) before the
+second rises; a later onset on a response still ringing or still growing belongs to
+that response (a real structure's several paths and modes). Separable delays lie
+between ``4 / B`` (two onset widths for each onset, B the band width) and 0.4 fault
+periods (the next pass). The constants were set on simulated records only; the
+ring-down criterion is the one ``tau`` is defined by.
 
 References
 ----------
@@ -59,6 +63,9 @@ MIN_PASSES = 16
 _MAX_PASSES = 100
 # Longest delay searched, share of a fault period (two passes must not overlap).
 _MAX_PERIOD_SHARE = 0.4
+# Most of the first event left between two onsets that still count as two events: the
+# squared envelope's e^-2 (amplitude 1/e), the criterion of the ringing time ``tau``.
+_SEPARATE_SHARE = math.exp(-2.0)
 _FAMILIES = ("outer", "inner", "ball")
 
 
@@ -69,8 +76,8 @@ class EventTiming:
     Attributes
     ----------
     detected : bool
-        True when two separate onsets are significant at ``DETECTION_P`` and repeated
-        in both halves of the passes.
+        True when two onsets are significant at ``DETECTION_P``, repeated in both
+        halves of the passes, and separate events (the first rings down between them).
     dt_s : float
         Entry-to-exit delay, s (NaN when not measured).
     dt_interval_s : tuple of float
@@ -207,9 +214,10 @@ def measure_entry_exit(
     rises over one onset width ``1 / B``, tested over the passes (one-sided z,
     Bonferroni over the segment): the strongest (the exit), and the farthest other
     before it within ``dt_max`` of at least ``_MIN_RISE_SHARE`` of it (the entry).
-    ``dt`` is their separation; it counts when ``4 / B <= dt <= dt_max`` and each half
-    of the passes shows the same pair on its own. The interval is ``2 / B`` plus one
-    envelope sample each side.
+    ``dt`` is their separation; it counts when ``4 / B <= dt <= dt_max``, each half
+    of the passes shows the same pair on its own, and the averaged envelope between
+    them falls to ``e^-2`` of the first event's height above its floor
+    (``_lingering``). The interval is ``2 / B`` plus one envelope sample each side.
     """
     if not isinstance(spectrum, RecordSpectrum):
         raise ParameterError(f"spectrum must be a RecordSpectrum, got {type(spectrum).__name__}")
@@ -251,7 +259,9 @@ def measure_entry_exit(
     # Split-half check: each half of the passes must show the same pair on its own.
     halves = [_onsets(seg[k::2], fs_env, bw, max_lag=max_lag)[0] for k in (0, 1)]
     repeated = all(h.size >= 2 and abs((h[-1] - h[0]) / fs_env - dt) <= width for h in halves)
-    detected = onsets.size >= 2 and dt >= resolution and repeated
+    lingering = _lingering(seg.mean(axis=0), onsets) if onsets.size >= 2 else 0.0
+    separate = lingering <= _SEPARATE_SHARE
+    detected = onsets.size >= 2 and dt >= resolution and repeated and separate
     dt_lo, dt_hi = max(dt - width, 0.0), dt + width
     band_txt = f"{env.band_hz[0]:.0f}-{env.band_hz[1]:.0f} Hz"
     if detected:
@@ -262,11 +272,16 @@ def measure_entry_exit(
             f"(p = {p:.1e}); resolves >= {resolution * 1e3:.2f} ms, ringing tau {tau * 1e3:.2f} ms"
         )
     else:
-        seen = (
-            f"a pair {dt * 1e3:.2f} ms apart not repeated in both halves of the passes"
-            if onsets.size >= 2 and dt >= resolution
-            else f"{onsets.size} significant onsets"
-        )
+        if onsets.size < 2 or dt < resolution:
+            seen = f"{onsets.size} significant onsets"
+        elif not separate:
+            seen = (
+                f"a pair {dt * 1e3:.2f} ms apart whose first event does not die away before "
+                f"the second: the envelope between them stays at {lingering:.2f} of the "
+                "first's height, one response rather than an entry and an exit"
+            )
+        else:
+            seen = f"a pair {dt * 1e3:.2f} ms apart not repeated in both halves of the passes"
         note = (
             f"no separate entry and exit events at >= {resolution * 1e3:.2f} ms "
             f"({seen}, {peaks.size} passes in {band_txt}, ringing tau {tau * 1e3:.2f} ms)"
@@ -354,6 +369,25 @@ def _onsets(seg: np.ndarray, fs: float, bw: float, *, max_lag: int) -> tuple[np.
     other = max(others, key=lambda c: abs(c - main))
     p = min(norm_sf(min(z[main], z[other])) * z.size, 1.0)
     return np.sort(np.asarray([main, other])) + h, p
+
+
+def _lingering(mean_power: np.ndarray, onsets: np.ndarray) -> float:
+    """How much of the first event is left when the averaged envelope is lowest between
+    two onsets: ``(valley - floor) / (first peak - floor)``, the floor the segment's least.
+
+    An entry and an exit are two events: the first rings down before the second rises
+    (on the Hertzian simulator's defects the envelope falls back to the floor between
+    them). A later onset on a response that is still ringing, or still growing, is
+    part of that one response (the structure's paths and modes), not a second event.
+    1 when the envelope never falls below where the first onset rose to.
+    """
+    floor = float(mean_power.min())
+    between = mean_power[onsets[0] : onsets[-1]]
+    valley = int(np.argmin(between))
+    top = float(between[: valley + 1].max()) - floor
+    if top <= 0.0:
+        return 1.0
+    return float(between[valley] - floor) / top
 
 
 def _passes(power: np.ndarray, fs: float, period_s: float, half: int) -> np.ndarray:

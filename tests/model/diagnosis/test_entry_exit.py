@@ -99,6 +99,25 @@ def test_an_impact_and_its_weaker_echo_are_no_entry_exit_pair(delay_ms: float) -
     assert timing.dt_s == pytest.approx(delay_ms * 1e-3, abs=0.2e-3)
 
 
+@pytest.mark.parametrize("delay_ms", [1.5, 3.0])
+def test_an_exit_on_the_entry_s_ringing_is_no_separate_pair(delay_ms: float) -> None:
+    # A lightly damped mode (tau = 1 / (zeta omega) = 5.3 ms) still rings from the
+    # entry when the exit comes: one response with two onsets, which a real
+    # structure's paths and modes also make. The record cannot tell it from an entry
+    # and an exit, so it gives no size.
+    rng = np.random.default_rng(int(delay_ms * 10))
+    kw = {"fs_hz": FS_HZ, "duration_s": 2.0, "rate_hz": RATE_HZ, "snr_db": 10.0}
+    x = entry_exit_record(rng, delay_s=delay_ms * 1e-3, damping_ratio=0.005, **kw)
+    timing = measure_entry_exit(record_spectrum(x, FS_HZ), band_hz=BAND_HZ, fault_hz=RATE_HZ)
+    assert not timing.detected, timing.note
+    assert "does not die away before the second" in timing.note
+    # the same ringing with the exit 10 ms after the entry (2 tau: e^-4 is left) is a pair
+    x = entry_exit_record(rng, delay_s=10e-3, damping_ratio=0.005, **kw)
+    timing = measure_entry_exit(record_spectrum(x, FS_HZ), band_hz=BAND_HZ, fault_hz=RATE_HZ)
+    assert timing.detected, timing.note
+    assert timing.dt_s == pytest.approx(10e-3, abs=0.3e-3)
+
+
 def test_plain_noise_gives_no_entry_exit_pair() -> None:
     x = np.random.default_rng(2).standard_normal(int(2 * FS_HZ))
     timing = measure_entry_exit(record_spectrum(x, FS_HZ), band_hz=BAND_HZ, fault_hz=RATE_HZ)

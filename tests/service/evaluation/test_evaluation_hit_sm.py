@@ -69,8 +69,8 @@ def test_confident_calls_are_right(evaluation) -> None:  # type: ignore[no-untyp
 
 
 def test_expected_calibration_error_is_at_most_0p08(evaluation) -> None:  # type: ignore[no-untyped-def]
-    # Ten equal bins: the wrong Normal_1200 call sits just above the 0.8 edge, in the bin
-    # of two right calls; just below it, alone in its bin, it would fail this.
+    # Ten equal bins over 19 calls: the wrong Normal_1200 call, alone in its bin near
+    # 0.8, gives about half of the error; the figure is near the target (README).
     assert evaluation["calibration"]["ece"] <= 0.08
 
 
