@@ -386,3 +386,22 @@ def test_a_ball_fault_on_a_race_comb_s_carriers_is_told_by_its_cage_modulation(
 def test_a_race_fault_on_that_bearing_stays_a_race_fault(race: str, seed: int) -> None:
     d = _diagnosed_train(race, seed, race)
     assert d.verdict == race, d.notes
+
+
+@pytest.mark.parametrize(("seed", "index"), [(1, 3923), (1, 1479)])
+def test_the_simulated_signatures_decide_between_two_families_that_both_count(
+    seed: int, index: int
+) -> None:
+    # Bank records (an outer-race fault, clean or with knocks) on which the outer and the
+    # ball combs both count and neither leads: the lines alone are contradictory, and
+    # the simulated signatures of the bearing match the outer-race defect.
+    r = bank_record(seed, index)
+    assert r.label == "outer"
+    kw = {"fs_hz": r.fs_hz, "geometry": r.geometry, "shaft_speed_hz": r.rpm / 60.0}
+    lines_only = diagnose(r.samples, model_matching=False, **kw)
+    assert lines_only.verdict == "no_call"
+    assert any("contradictory evidence: outer and ball" in n for n in lines_only.notes)
+    matched = diagnose(r.samples, model_matching=True, **kw)
+    assert matched.verdict == "outer"
+    assert "outer and ball both present; signature match chose outer" in matched.notes
+    assert matched.signature_match["outer"] > 2 * matched.signature_match["ball"]
