@@ -67,7 +67,6 @@ def features(
     confirmed, ``log10(revolutions)``. ``significance`` holds the families that
     count.
     """
-    ranked = [*sorted(significance.values(), reverse=True), 0.0]
     revs = math.log10(max(n_revolutions, 1.0))
     refined = 1.0 if speed_refined else 0.0
     if verdict in FAULT_LABELS:
@@ -82,7 +81,8 @@ def features(
                 max(level - _KNOTS[1], 0.0),
             ]
         )
-    return np.array([1.0, min(ranked[0], 10.0), refined, revs])
+    strongest = max([*significance.values(), 0.0])
+    return np.array([1.0, min(strongest, 10.0), refined, revs])
 
 
 def calibrated_confidence(

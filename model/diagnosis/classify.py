@@ -496,24 +496,33 @@ def _race_comb_explaining_ball(
     ball = evidence.get("ball")
     if ball is None or sig.get("ball", 0.0) < _THRESHOLD or "ball" in weak or not ball.term_hz:
         return None
-    f = np.asarray(ball.term_hz)
-    explained = np.zeros(f.size, dtype=bool)
-    by: dict[str, int] = {}
-    for family in ("outer", "inner"):
-        race = evidence.get(family)
-        if race is None or not race.term_hz or race.log10_p > math.log10(ROBUST_P):
-            continue
-        hit = _near(f, np.asarray(race.term_hz), segment_s)
-        by[family] = int((hit & ~explained).sum())
-        explained |= hit
+    races = [
+        (family, np.asarray(race.term_hz))
+        for family in ("outer", "inner")
+        if (race := evidence.get(family)) is not None
+        and race.term_hz
+        and race.log10_p <= math.log10(ROBUST_P)
+    ]
+    explained, by = _explaining(np.asarray(ball.term_hz), races, segment_s)
     if not explained.any() or _significant_without(ball, explained, n_searches):
         return None
     return max(by, key=lambda k: by[k])
 
 
-def _near(terms: np.ndarray, lines: np.ndarray, segment_s: float) -> np.ndarray:
-    """Which ``terms`` lie within one SES bin (``1 / segment_s``) of one of ``lines``."""
-    return np.min(np.abs(terms[:, None] - lines[None, :]), axis=1) <= 1.0 / segment_s
+def _explaining(
+    terms: np.ndarray, sources: list[tuple[str, np.ndarray]], segment_s: float
+) -> tuple[np.ndarray, dict[str, int]]:
+    """Which ``terms`` lie within one SES bin (``1 / segment_s``) of the lines of one of
+    the ``(name, lines)`` sources, and how many each source explains first (in order)."""
+    explained = np.zeros(terms.size, dtype=bool)
+    by: dict[str, int] = {}
+    for name, lines in sources:
+        hit = np.min(np.abs(terms[:, None] - lines[None, :]), axis=1) <= 1.0 / segment_s
+        hit &= ~explained
+        if hit.any():
+            by[name] = int(hit.sum())
+            explained |= hit
+    return explained, by
 
 
 def _significant_without(ev: FamilyEvidence, explained: np.ndarray, n_searches: int) -> bool:
@@ -553,17 +562,13 @@ def _explained_by_stronger(
     for family in counting:
         ev = evidence[family]
         terms = np.asarray(ev.term_hz)
-        explained = np.zeros(terms.size, dtype=bool)
-        by: dict[str, int] = {}
-        for stronger in explainers if terms.size else ():
-            g = evidence[stronger]
-            f_star = g.found_fault_hz
-            series = f_star * np.arange(1, int(terms.max() / f_star) + 2)
-            hit = _near(terms, np.concatenate([series, np.asarray(g.term_hz)]), segment_s)
-            hit &= ~explained
-            if hit.any():
-                by[stronger] = int(hit.sum())
-                explained |= hit
+        reach = float(terms.max(initial=0.0))
+        series = []
+        for stronger in explainers:
+            f_star = evidence[stronger].found_fault_hz
+            k = np.arange(1, int(reach / f_star) + 2)
+            series.append((stronger, np.r_[f_star * k, evidence[stronger].term_hz]))
+        explained, by = _explaining(terms, series, segment_s)
         if explained.any() and not _significant_without(ev, explained, n_searches):
             out.append((family, max(by, key=lambda k: by[k])))
         else:

@@ -244,7 +244,8 @@ def measure_entry_exit(
     idx = _aligned(power, peaks, half)
     seg = power[idx]
     seg /= np.maximum(seg.max(axis=1, keepdims=True), np.finfo(float).tiny)
-    tau = _decay_s(seg.mean(axis=0), half, fs_env)
+    mean_pass = seg.mean(axis=0)
+    tau = _decay_s(mean_pass, half, fs_env)
     resolution = _ONSET_WIDTHS / bw
     if resolution >= dt_max:
         return EventTiming(
@@ -259,7 +260,7 @@ def measure_entry_exit(
     # Split-half check: each half of the passes must show the same pair on its own.
     halves = [_onsets(seg[k::2], fs_env, bw, max_lag=max_lag)[0] for k in (0, 1)]
     repeated = all(h.size >= 2 and abs((h[-1] - h[0]) / fs_env - dt) <= width for h in halves)
-    lingering = _lingering(seg.mean(axis=0), onsets) if onsets.size >= 2 else 0.0
+    lingering = _lingering(mean_pass, onsets) if onsets.size >= 2 else 0.0
     separate = lingering <= _SEPARATE_SHARE
     detected = onsets.size >= 2 and dt >= resolution and repeated and separate
     dt_lo, dt_hi = max(dt - width, 0.0), dt + width
