@@ -70,7 +70,7 @@ from model.signal.quality import (
     band_energy_share,
 )
 from model.signal.source import BlockSource, RecordSource, prepended
-from model.signal.speed import SpeedEstimate, refine_from_spectrum
+from model.signal.speed import SpeedEstimate, refine_from_spectrum, speed_range
 
 _THRESHOLD = -math.log10(FALSE_ALARM_PROBABILITY)
 # A family counts only if at most this share of decoy combs (``decoy_rank``)
@@ -182,6 +182,8 @@ def diagnose(
     speed = refine_from_spectrum(raw, nominal_hz=nominal_hz, search_fraction=SPEED_SEARCH_FRACTION)
     if not speed.refined:
         notes.append("no shaft-rate line found: nominal speed used")
+    # The speed in blocks of the first block, before its spectrum is whitened in place.
+    drift = speed_range(raw, nominal_hz=nominal_hz, search_fraction=SPEED_SEARCH_FRACTION)
     fr = speed.shaft_speed_hz
     ff = fault_frequencies(geometry, shaft_speed_hz=fr)
     tol = min(DEFAULT_SLIP_TOLERANCE + 2.0 * speed.uncertainty_hz / fr, MAX_TOLERANCE)
@@ -217,6 +219,10 @@ def diagnose(
         quality = quality.with_flag("low_band_energy", band_energy_share=energy_share)
     if not speed.refined:
         quality = quality.with_flag("speed_unconfirmed")
+    # A speed that changes by more than the widest slip window, either way, moves the
+    # fault lines out of any window the combs search.
+    if drift is not None and drift[1] - drift[0] > MAX_TOLERANCE * (drift[0] + drift[1]):
+        quality = quality.with_flag("speed_varying", min_speed_hz=drift[0], max_speed_hz=drift[1])
     view = _weigh(scan, specs, fr, tol)
     evidence, sig, weak, decoy_p = scan.evidence, view.sig, view.weak, view.decoy_p
     blind = _indistinguishable(specs, speed, tol, scan.segment_s)

@@ -10,7 +10,7 @@ from model.errors import ParameterError
 from model.signal.quality import RecordQuality
 
 # Bump on any change that can alter a verdict, a confidence or a size.
-ALGORITHM_VERSION = "bcm-diag-2.7.0"
+ALGORITHM_VERSION = "bcm-diag-2.8.0"
 
 VERDICTS = ("healthy", "outer", "inner", "ball", "no_call")
 

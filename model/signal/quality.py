@@ -25,6 +25,9 @@ Flags
 ``low_band_energy`` almost no energy above the fault combs' reach, where the
                     structural resonances an impact rings must be.
 ``fs_too_low``      the sampling rate leaves no band for the envelope combs.
+``speed_varying``   the shaft speed changes during the record by more than
+                    twice the widest slip window the combs search: every line
+                    smears, so neither a fault nor its absence can be read.
 ``speed_unconfirmed`` no shaft line confirms the nominal speed (a warning:
                     the combs were searched around the nominal value).
 """
@@ -70,6 +73,7 @@ FAILING = frozenset(
         "stuck_values",
         "low_band_energy",
         "fs_too_low",
+        "speed_varying",
     }
 )
 
@@ -84,6 +88,8 @@ _SENTENCES = {
     "spikes": "isolated one-sample spikes (electrical interference or a loose connector)",
     "low_band_energy": "almost no energy above the fault frequencies, where the impacts ring",
     "fs_too_low": "the sampling rate leaves no band for envelope analysis",
+    "speed_varying": "the shaft speed changes during the record (its envelope lines smear); "
+    "take records at a steady speed",
     "speed_unconfirmed": "no shaft line confirms the nominal speed",
 }
 

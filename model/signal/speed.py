@@ -20,6 +20,11 @@ distinct comb positions searched, must reach ``ROBUST_P`` - the same level as
 the robustness check of the fault evidence (``model.signal.evidence``).
 Otherwise the nominal speed is returned, flagged. Candidates within a decade
 of the best are ambiguous; the one nearest nominal is taken.
+
+A speed that changes during the record smears every line, shaft and fault alike:
+``speed_range`` refines the speed in consecutive blocks of the record and reports
+the range a smooth change spans (an estimate that no other block supports is
+left out).
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.fft as sfft
 import scipy.ndimage as ndi
 
 from model._lean import chi2_logsf
@@ -46,6 +52,18 @@ _FLOOR_BINS = 61
 # Candidates within this many decades of the best p-value are ambiguous; the
 # one nearest nominal is taken (a likelihood ratio of 10, as MARGIN_DECADES).
 _AMBIGUITY_DECADES = 1.0
+# Blocks of ``speed_range``: at least this many shaft turns each (the 4th harmonic's
+# bin is then 1/128 of the speed, below 1 %), at most ``_MAX_SPEED_BLOCKS`` of them,
+# at least ``_MIN_SPEED_BLOCKS`` refined for a range.
+_MIN_BLOCK_REVOLUTIONS = 32.0
+_MAX_SPEED_BLOCKS = 8
+_MIN_SPEED_BLOCKS = 3
+# The blocks are refined on the record low-passed and resampled to this many samples
+# per nominal shaft turn: the shaft comb and its floor window lie far below the cut.
+_BLOCK_SAMPLES_PER_TURN = 16.0
+# A block's speed counts towards the range's ends only if another refined block lies
+# within this share of the range from it: a lone wrong pick is not a speed change.
+_SUPPORT_SHARE = 0.75
 
 
 @dataclass(frozen=True)
@@ -179,6 +197,62 @@ def refine_from_spectrum(
     h_max = int(h[found[best]].max())
     unc = res / (np.sqrt(12.0) * h_max)
     return SpeedEstimate(float(grid[best]), float(unc), f_nom, True, int(found[best].sum()))
+
+
+def speed_range(
+    raw: RecordSpectrum, *, nominal_hz: float, search_fraction: float = 0.1
+) -> tuple[float, float] | None:
+    """Lowest and highest shaft speed, Hz, over consecutive blocks of the record.
+
+    The record (its FFT ``raw``) is low-passed and resampled to
+    ``_BLOCK_SAMPLES_PER_TURN`` samples per nominal turn, cut into at most
+    ``_MAX_SPEED_BLOCKS`` blocks of at least ``_MIN_BLOCK_REVOLUTIONS`` turns, and
+    each block's speed is refined as ``refine_from_spectrum`` does for the whole
+    record. ``None`` when fewer than ``_MIN_SPEED_BLOCKS`` blocks refine (too short,
+    or no shaft comb to follow). An end of the range that no other refined block
+    supports (none within ``_SUPPORT_SHARE`` of the range from it) is a wrong pick,
+    not a speed change: it is left out, and the range taken again.
+    """
+    f_nom = nominal_hz
+    revs = raw.n_samples / raw.fs_hz * f_nom
+    n_blocks = int(min(_MAX_SPEED_BLOCKS, revs // _MIN_BLOCK_REVOLUTIONS))
+    if n_blocks < _MIN_SPEED_BLOCKS:
+        return None
+    m = min(
+        sfft.next_fast_len(int(np.ceil(raw.n_fft * _BLOCK_SAMPLES_PER_TURN * f_nom / raw.fs_hz))),
+        raw.n_fft,
+    )
+    fs_low = raw.fs_hz * m / raw.n_fft
+    n_bins = min(m // 2 + 1, raw.bins.size)
+    low = sfft.irfft(raw.bins[:n_bins], n=m) * (m / raw.n_fft)
+    length = round(raw.n_samples * m / raw.n_fft) // n_blocks
+    speeds = []
+    for b in range(n_blocks):
+        est = refine_from_spectrum(
+            record_spectrum(low[b * length : (b + 1) * length], fs_low),
+            nominal_hz=f_nom,
+            search_fraction=search_fraction,
+        )
+        if est.refined:
+            speeds.append(est.shaft_speed_hz)
+    return _supported_range(speeds)
+
+
+def _supported_range(speeds: list[float]) -> tuple[float, float] | None:
+    """(min, max) of ``speeds`` once ends no other value supports are dropped."""
+    v = sorted(speeds)
+    while len(v) >= _MIN_SPEED_BLOCKS:
+        span = v[-1] - v[0]
+        if span <= 0.0:
+            return v[0], v[-1]
+        reach = _SUPPORT_SHARE * span
+        lone = [i for i, o in ((0, 1), (-1, -2)) if abs(v[i] - v[o]) > reach]
+        if not lone:
+            return v[0], v[-1]
+        # the end farther from its neighbour first
+        i = max(lone, key=lambda j: abs(v[j] - v[1 if j == 0 else -2]))
+        v.pop(i)
+    return None
 
 
 def _line_population_log10_p(

@@ -34,7 +34,8 @@ class QualityRead(BaseModel):
     flags: list[str] = Field(
         description=(
             "Raised flags: flat_line, dc_only, extreme_values, clipped, stuck_values, "
-            "low_band_energy, fs_too_low (failing); spikes, speed_unconfirmed (warnings)."
+            "low_band_energy, fs_too_low, speed_varying (failing); spikes, "
+            "speed_unconfirmed (warnings)."
         )
     )
     message: str = Field(description="One sentence on what the flags mean.")

@@ -124,6 +124,46 @@ def test_nominal_speed_half_off_without_a_shaft_line_gives_no_confident_call(rng
     assert d.verdict == "no_call" or d.confidence < 0.9
 
 
+def _outer_race_on_a_ramp(rng, fr_start: float, fr_end: float) -> np.ndarray:
+    """An outer-race defect struck at BPFO's order of shaft angle, on a shaft whose
+    speed moves linearly from ``fr_start`` to ``fr_end`` over 10 s; shaft harmonics."""
+    n = int(FS * 10.0)
+    t = np.arange(n) / FS
+    angle = 2 * np.pi * np.cumsum(fr_start + (fr_end - fr_start) * t / 10.0) / FS
+    order = fault_orders_of(B6205)["outer"]
+    strikes = 2 * np.pi * np.arange(1, int(angle[-1] * order / (2 * np.pi))) / order
+    at = np.interp(strikes, angle, t) + rng.normal(0.0, 0.005 / (order * fr_start), strikes.size)
+    impacts = np.zeros(n)
+    np.add.at(impacts, np.clip(np.rint(at * FS).astype(int), 0, n - 1), 1.0)
+    y = np.convolve(impacts, _ring(FS, 3000.0))[:n]
+    x = rng.standard_normal(n) + y * np.sqrt(10 ** (-5 / 10) / np.mean(y**2))
+    for m in range(1, 6):
+        x += 0.3 / m * np.sin(m * angle + m)
+    return x
+
+
+def test_a_speed_that_changes_during_the_record_gives_no_verdict(rng) -> None:
+    # +/- 10 % around 25 Hz: the fault's lines smear over more than any slip window,
+    # and without the check the record reads "healthy". Steady, the same fault is found.
+    steady, ramp = (
+        diagnose(
+            _outer_race_on_a_ramp(rng, *speeds),
+            fs_hz=FS,
+            geometry=get_bearing(B6205),
+            shaft_speed_hz=25.0,
+            model_matching=False,
+        )
+        for speeds in ((25.0, 25.0), (22.5, 27.5))
+    )
+    assert steady.verdict == "outer"
+    assert "speed_varying" not in steady.quality.flags
+    assert ramp.verdict == "no_call"
+    assert "speed_varying" in ramp.quality.flags
+    assert not ramp.quality.ok
+    details = ramp.quality.details
+    assert details["min_speed_hz"] < 23.5 < 26.5 < details["max_speed_hz"]
+
+
 def test_one_record_indistinguishable_from_shaft_order_says_so(rng) -> None:
     # 1 s at 1797 rpm on a 6203: BPFI = 4.947 f_r is 1.6 Hz from 5 f_r with 3.7 Hz bins.
     fr = 1797 / 60.0

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from model.errors import ParameterError
-from model.signal.speed import refine_speed
+from model.signal._filterbank import record_spectrum
+from model.signal.speed import _supported_range, refine_speed, speed_range
 
 FS = 12_000.0
 
@@ -49,3 +50,50 @@ def test_refine_speed_rejects_bad_arguments() -> None:
         refine_speed(np.ones(4096), fs_hz=FS, nominal_hz=30.0, search_fraction=0.9)
     with pytest.raises(ParameterError, match="nominal_hz"):
         refine_speed(np.ones(4096), fs_hz=FS, nominal_hz=2000.0)
+
+
+def _ramp_record(
+    rng: np.random.Generator, fr_start: float, fr_end: float, duration_s: float = 10.0
+) -> np.ndarray:
+    """Noise and the first three shaft harmonics of a shaft whose speed moves linearly."""
+    t = np.arange(int(FS * duration_s)) / FS
+    speed = fr_start + (fr_end - fr_start) * t / duration_s
+    angle = 2 * np.pi * np.cumsum(speed) / FS
+    x = rng.standard_normal(t.size)
+    for h, a in ((1, 0.3), (2, 0.15), (3, 0.08)):
+        x += a * np.sin(h * angle + h)
+    return x
+
+
+def test_speed_range_follows_a_ramp(rng: np.random.Generator) -> None:
+    # 22.5 -> 27.5 Hz over 10 s: eight blocks of ~31 turns, each refined near its own
+    # mean speed; the outer blocks' means are 22.8 and 27.2 Hz.
+    x = _ramp_record(rng, 22.5, 27.5)
+    lo, hi = speed_range(record_spectrum(x, FS), nominal_hz=25.0, search_fraction=0.12)
+    assert lo == pytest.approx(22.8, abs=0.25)
+    assert hi == pytest.approx(27.2, abs=0.25)
+
+
+def test_speed_range_of_a_steady_shaft_is_narrow(rng: np.random.Generator) -> None:
+    # Each block's estimate sits on a grid of a quarter bin (0.7 % here): a steady
+    # shaft spreads over a few steps, well inside the 10 % a diagnosis flags.
+    fr = 28.7
+    lo, hi = speed_range(record_spectrum(_record(rng, fr), FS), nominal_hz=29.5)
+    assert lo <= fr <= hi
+    assert hi - lo < 0.03 * fr
+
+
+def test_speed_range_needs_blocks_it_can_refine(rng: np.random.Generator) -> None:
+    # 2 s at 25 Hz hold 50 turns: fewer than three blocks of 32
+    short = _record(rng, 25.0, duration_s=2.0)
+    assert speed_range(record_spectrum(short, FS), nominal_hz=25.0) is None
+    # no shaft comb at all
+    noise = rng.standard_normal(int(FS * 10))
+    assert speed_range(record_spectrum(noise, FS), nominal_hz=25.0) is None
+
+
+def test_a_lone_block_estimate_is_not_a_speed_change() -> None:
+    assert _supported_range([25.0, 25.1, 24.9, 25.0, 28.0]) == (24.9, 25.1)
+    # a real change: each end has a neighbour within 3/4 of the range
+    assert _supported_range([22.8, 23.4, 24.7, 26.0, 27.2]) == (22.8, 27.2)
+    assert _supported_range([25.0, 28.0]) is None
