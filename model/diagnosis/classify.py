@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 
 import numpy as np
@@ -63,6 +63,7 @@ from model.signal.evidence import (
     robust_log10_p,
     sideband_log10_p,
 )
+from model.signal.order_tracking import AngleResampled, angle_resampled
 from model.signal.quality import (
     LOW_BAND_ENERGY_SHARE,
     QualityMonitor,
@@ -70,7 +71,7 @@ from model.signal.quality import (
     band_energy_share,
 )
 from model.signal.source import BlockSource, RecordSource, prepended
-from model.signal.speed import SpeedEstimate, refine_from_spectrum, speed_range
+from model.signal.speed import SpeedEstimate, block_speeds, refine_from_spectrum, speed_range
 
 _THRESHOLD = -math.log10(FALSE_ALARM_PROBABILITY)
 # A family counts only if at most this share of decoy combs (``decoy_rank``)
@@ -146,7 +147,39 @@ def diagnose(
     Returns
     -------
     Diagnosis
+
+    Notes
+    -----
+    A record whose shaft speed changes by more than ``2 * MAX_TOLERANCE`` is
+    resampled at equal shaft-angle steps (``model.signal.order_tracking``) and
+    diagnosed at its mean speed, flagged ``order_tracked``; when its angle cannot
+    be tracked, the verdict is ``no_call``, flagged ``speed_varying``.
     """
+    return _diagnose(
+        samples,
+        fs_hz=fs_hz,
+        geometry=geometry,
+        shaft_speed_hz=shaft_speed_hz,
+        load_n=load_n,
+        model_matching=model_matching,
+        signature_store=signature_store,
+        order_tracking=True,
+    )
+
+
+def _diagnose(
+    samples: np.ndarray | BlockSource,
+    *,
+    fs_hz: float,
+    geometry: BearingGeometry,
+    shaft_speed_hz: float,
+    load_n: float | None,
+    model_matching: bool,
+    signature_store: SignatureStore | None,
+    order_tracking: bool,
+) -> Diagnosis:
+    """``diagnose``; with ``order_tracking`` a record whose speed changes is resampled
+    in shaft angle and diagnosed again (once: that record's speed is steady)."""
     fs = positive("fs_hz", fs_hz)
     x = RecordSource("samples", samples, min_length=256)
     nominal_hz = positive("shaft_speed_hz", shaft_speed_hz)
@@ -183,7 +216,31 @@ def diagnose(
     if not speed.refined:
         notes.append("no shaft-rate line found: nominal speed used")
     # The speed in blocks of the first block, before its spectrum is whitened in place.
-    drift = speed_range(raw, nominal_hz=nominal_hz, search_fraction=SPEED_SEARCH_FRACTION)
+    # A speed that changes by more than the widest slip window, either way, moves the
+    # fault lines out of any window the combs search.
+    blocks = block_speeds(raw, nominal_hz=nominal_hz, search_fraction=SPEED_SEARCH_FRACTION)
+    drift = speed_range(blocks)
+    varying = drift is not None and _spans(drift, MAX_TOLERANCE)
+    # Beyond the window a steady record's combs search, the shaft angle is tracked;
+    # taken only if it confirms the change.
+    moving = drift is not None and _spans(drift, DEFAULT_SLIP_TOLERANCE)
+    if moving and order_tracking and n_blocks == 1:
+        for rest in raws:  # none: one block; the source's remainder is checked
+            del rest
+        if monitor.result().ok:
+            tracked = angle_resampled(raw, blocks)
+            if tracked is not None and _spans(
+                (tracked.min_speed_hz, tracked.max_speed_hz), DEFAULT_SLIP_TOLERANCE
+            ):
+                return _tracked(
+                    tracked,
+                    fs_hz=fs,
+                    geometry=geometry,
+                    load_n=load_n,
+                    model_matching=model_matching,
+                    signature_store=signature_store,
+                    record_quality=monitor.result(),
+                )
     fr = speed.shaft_speed_hz
     ff = fault_frequencies(geometry, shaft_speed_hz=fr)
     tol = min(DEFAULT_SLIP_TOLERANCE + 2.0 * speed.uncertainty_hz / fr, MAX_TOLERANCE)
@@ -219,9 +276,8 @@ def diagnose(
         quality = quality.with_flag("low_band_energy", band_energy_share=energy_share)
     if not speed.refined:
         quality = quality.with_flag("speed_unconfirmed")
-    # A speed that changes by more than the widest slip window, either way, moves the
-    # fault lines out of any window the combs search.
-    if drift is not None and drift[1] - drift[0] > MAX_TOLERANCE * (drift[0] + drift[1]):
+    if varying:
+        assert drift is not None
         quality = quality.with_flag("speed_varying", min_speed_hz=drift[0], max_speed_hz=drift[1])
     view = _weigh(scan, specs, fr, tol)
     evidence, sig, weak, decoy_p = scan.evidence, view.sig, view.weak, view.decoy_p
@@ -280,6 +336,54 @@ def diagnose(
         quality,
         size,
     )
+
+
+def _spans(speeds_hz: tuple[float, float], tolerance: float) -> bool:
+    """Whether a speed range is wider than a slip window of +/- ``tolerance``."""
+    lo, hi = speeds_hz
+    return hi - lo > tolerance * (lo + hi)
+
+
+def _tracked(
+    tracked: AngleResampled,
+    *,
+    fs_hz: float,
+    geometry: BearingGeometry,
+    load_n: float | None,
+    model_matching: bool,
+    signature_store: SignatureStore | None,
+    record_quality: RecordQuality,
+) -> Diagnosis:
+    """The diagnosis of a record resampled in shaft angle, at its mean speed.
+
+    Its samples were read and checked as recorded (``record_quality``, all passed):
+    those flags are kept, with ``order_tracked`` and the speeds it spanned.
+    """
+    d = _diagnose(
+        tracked.samples,
+        fs_hz=fs_hz,
+        geometry=geometry,
+        shaft_speed_hz=tracked.mean_speed_hz,
+        load_n=load_n,
+        model_matching=model_matching,
+        signature_store=signature_store,
+        order_tracking=False,
+    )
+    quality = RecordQuality(
+        flags=tuple(dict.fromkeys((*record_quality.flags, *d.quality.flags))),
+        details={**record_quality.details, **d.quality.details},
+    ).with_flag(
+        "order_tracked",
+        min_speed_hz=tracked.min_speed_hz,
+        max_speed_hz=tracked.max_speed_hz,
+    )
+    note = (
+        f"the shaft speed moved between {tracked.min_speed_hz:.2f} and "
+        f"{tracked.max_speed_hz:.2f} Hz: the record was resampled at equal shaft-angle "
+        f"steps (the speed tracked on its once-per-turn line) and diagnosed at the mean "
+        f"speed, {tracked.mean_speed_hz:.2f} Hz; frequencies are at that speed"
+    )
+    return replace(d, quality=quality, notes=(note, *d.notes))
 
 
 def _size(

@@ -30,6 +30,10 @@ Flags
                     smears, so neither a fault nor its absence can be read.
 ``speed_unconfirmed`` no shaft line confirms the nominal speed (a warning:
                     the combs were searched around the nominal value).
+``order_tracked``   the speed changed as for ``speed_varying``, but the
+                    once-per-turn line gave the shaft angle: the record was
+                    resampled at equal angle steps and diagnosed at its mean
+                    speed (a warning).
 """
 
 from __future__ import annotations
@@ -91,6 +95,8 @@ _SENTENCES = {
     "speed_varying": "the shaft speed changes during the record (its envelope lines smear); "
     "take records at a steady speed",
     "speed_unconfirmed": "no shaft line confirms the nominal speed",
+    "order_tracked": "the shaft speed changed during the record: it was resampled at equal "
+    "shaft-angle steps and diagnosed at its mean speed",
 }
 
 

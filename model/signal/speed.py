@@ -22,13 +22,14 @@ Otherwise the nominal speed is returned, flagged. Candidates within a decade
 of the best are ambiguous; the one nearest nominal is taken.
 
 A speed that changes during the record smears every line, shaft and fault alike:
-``speed_range`` refines the speed in consecutive blocks of the record and reports
-the range a smooth change spans (an estimate that no other block supports is
-left out).
+``block_speeds`` refines the speed in consecutive blocks of the record and
+``speed_range`` reports the range a change spans (an estimate that no other block
+supports is left out).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -199,25 +200,22 @@ def refine_from_spectrum(
     return SpeedEstimate(float(grid[best]), float(unc), f_nom, True, int(found[best].sum()))
 
 
-def speed_range(
+def block_speeds(
     raw: RecordSpectrum, *, nominal_hz: float, search_fraction: float = 0.1
-) -> tuple[float, float] | None:
-    """Lowest and highest shaft speed, Hz, over consecutive blocks of the record.
+) -> list[float | None]:
+    """Shaft speed, Hz, of each of consecutive equal blocks of the record (None: not refined).
 
     The record (its FFT ``raw``) is low-passed and resampled to
     ``_BLOCK_SAMPLES_PER_TURN`` samples per nominal turn, cut into at most
     ``_MAX_SPEED_BLOCKS`` blocks of at least ``_MIN_BLOCK_REVOLUTIONS`` turns, and
     each block's speed is refined as ``refine_from_spectrum`` does for the whole
-    record. ``None`` when fewer than ``_MIN_SPEED_BLOCKS`` blocks refine (too short,
-    or no shaft comb to follow). An end of the range that no other refined block
-    supports (none within ``_SUPPORT_SHARE`` of the range from it) is a wrong pick,
-    not a speed change: it is left out, and the range taken again.
+    record. Empty when the record holds fewer than ``_MIN_SPEED_BLOCKS`` such blocks.
     """
     f_nom = nominal_hz
     revs = raw.n_samples / raw.fs_hz * f_nom
     n_blocks = int(min(_MAX_SPEED_BLOCKS, revs // _MIN_BLOCK_REVOLUTIONS))
     if n_blocks < _MIN_SPEED_BLOCKS:
-        return None
+        return []
     m = min(
         sfft.next_fast_len(int(np.ceil(raw.n_fft * _BLOCK_SAMPLES_PER_TURN * f_nom / raw.fs_hz))),
         raw.n_fft,
@@ -226,16 +224,26 @@ def speed_range(
     n_bins = min(m // 2 + 1, raw.bins.size)
     low = sfft.irfft(raw.bins[:n_bins], n=m) * (m / raw.n_fft)
     length = round(raw.n_samples * m / raw.n_fft) // n_blocks
-    speeds = []
+    speeds: list[float | None] = []
     for b in range(n_blocks):
         est = refine_from_spectrum(
             record_spectrum(low[b * length : (b + 1) * length], fs_low),
             nominal_hz=f_nom,
             search_fraction=search_fraction,
         )
-        if est.refined:
-            speeds.append(est.shaft_speed_hz)
-    return _supported_range(speeds)
+        speeds.append(est.shaft_speed_hz if est.refined else None)
+    return speeds
+
+
+def speed_range(speeds: Sequence[float | None]) -> tuple[float, float] | None:
+    """Lowest and highest of the refined ``block_speeds``, Hz, wrong picks left out.
+
+    ``None`` when fewer than ``_MIN_SPEED_BLOCKS`` blocks refined (too short, or no
+    shaft comb to follow). An end of the range that no other refined block supports
+    (none within ``_SUPPORT_SHARE`` of the range from it) is a wrong pick, not a speed
+    change: it is left out, and the range taken again.
+    """
+    return _supported_range([s for s in speeds if s is not None])
 
 
 def _supported_range(speeds: list[float]) -> tuple[float, float] | None:

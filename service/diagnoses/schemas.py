@@ -35,7 +35,7 @@ class QualityRead(BaseModel):
         description=(
             "Raised flags: flat_line, dc_only, extreme_values, clipped, stuck_values, "
             "low_band_energy, fs_too_low, speed_varying (failing); spikes, "
-            "speed_unconfirmed (warnings)."
+            "speed_unconfirmed, order_tracked (warnings)."
         )
     )
     message: str = Field(description="One sentence on what the flags mean.")

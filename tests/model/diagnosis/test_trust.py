@@ -16,6 +16,7 @@ from model.diagnosis.calibration import (
     calibrated_confidence,
     fit_calibration,
 )
+from model.diagnosis.classify import _diagnose
 from model.signal.quality import QualityMonitor
 
 FS = 12_000.0
@@ -142,9 +143,10 @@ def _outer_race_on_a_ramp(rng, fr_start: float, fr_end: float) -> np.ndarray:
     return x
 
 
-def test_a_speed_that_changes_during_the_record_gives_no_verdict(rng) -> None:
-    # +/- 10 % around 25 Hz: the fault's lines smear over more than any slip window,
-    # and without the check the record reads "healthy". Steady, the same fault is found.
+def test_a_speed_that_changes_during_the_record_is_tracked_in_shaft_angle(rng) -> None:
+    # +/- 10 % around 25 Hz: the fault's lines smear over more than any slip window and,
+    # read as steady, the record says "healthy". Resampled at equal steps of the angle
+    # its once-per-turn line gives, it holds the fault again, found as on a steady shaft.
     steady, ramp = (
         diagnose(
             _outer_race_on_a_ramp(rng, *speeds),
@@ -156,12 +158,33 @@ def test_a_speed_that_changes_during_the_record_gives_no_verdict(rng) -> None:
         for speeds in ((25.0, 25.0), (22.5, 27.5))
     )
     assert steady.verdict == "outer"
-    assert "speed_varying" not in steady.quality.flags
-    assert ramp.verdict == "no_call"
-    assert "speed_varying" in ramp.quality.flags
-    assert not ramp.quality.ok
+    assert not {"order_tracked", "speed_varying"} & set(steady.quality.flags)
+    assert ramp.verdict == "outer"
+    assert ramp.confidence > 0.5
+    assert "order_tracked" in ramp.quality.flags
+    assert ramp.quality.ok
     details = ramp.quality.details
     assert details["min_speed_hz"] < 23.5 < 26.5 < details["max_speed_hz"]
+    assert ramp.shaft_speed_hz == pytest.approx(25.0, rel=0.01)
+    assert "resampled at equal shaft-angle steps" in ramp.notes[0]
+
+
+def test_a_changing_speed_that_is_not_tracked_gives_no_verdict(rng) -> None:
+    # The same record read without the angle resampling: its speed range is flagged and
+    # no verdict is given, instead of the "healthy" its smeared lines would read.
+    d = _diagnose(
+        _outer_race_on_a_ramp(rng, 22.5, 27.5),
+        fs_hz=FS,
+        geometry=get_bearing(B6205),
+        shaft_speed_hz=25.0,
+        load_n=None,
+        model_matching=False,
+        signature_store=None,
+        order_tracking=False,
+    )
+    assert d.verdict == "no_call"
+    assert "speed_varying" in d.quality.flags
+    assert not d.quality.ok
 
 
 def test_one_record_indistinguishable_from_shaft_order_says_so(rng) -> None:

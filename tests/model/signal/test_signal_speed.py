@@ -7,7 +7,7 @@ import pytest
 
 from model.errors import ParameterError
 from model.signal._filterbank import record_spectrum
-from model.signal.speed import _supported_range, refine_speed, speed_range
+from model.signal.speed import _supported_range, block_speeds, refine_speed, speed_range
 
 FS = 12_000.0
 
@@ -69,7 +69,9 @@ def test_speed_range_follows_a_ramp(rng: np.random.Generator) -> None:
     # 22.5 -> 27.5 Hz over 10 s: eight blocks of ~31 turns, each refined near its own
     # mean speed; the outer blocks' means are 22.8 and 27.2 Hz.
     x = _ramp_record(rng, 22.5, 27.5)
-    lo, hi = speed_range(record_spectrum(x, FS), nominal_hz=25.0, search_fraction=0.12)
+    lo, hi = speed_range(
+        block_speeds(record_spectrum(x, FS), nominal_hz=25.0, search_fraction=0.12)
+    )
     assert lo == pytest.approx(22.8, abs=0.25)
     assert hi == pytest.approx(27.2, abs=0.25)
 
@@ -78,7 +80,7 @@ def test_speed_range_of_a_steady_shaft_is_narrow(rng: np.random.Generator) -> No
     # Each block's estimate sits on a grid of a quarter bin (0.7 % here): a steady
     # shaft spreads over a few steps, well inside the 10 % a diagnosis flags.
     fr = 28.7
-    lo, hi = speed_range(record_spectrum(_record(rng, fr), FS), nominal_hz=29.5)
+    lo, hi = speed_range(block_speeds(record_spectrum(_record(rng, fr), FS), nominal_hz=29.5))
     assert lo <= fr <= hi
     assert hi - lo < 0.03 * fr
 
@@ -86,10 +88,10 @@ def test_speed_range_of_a_steady_shaft_is_narrow(rng: np.random.Generator) -> No
 def test_speed_range_needs_blocks_it_can_refine(rng: np.random.Generator) -> None:
     # 2 s at 25 Hz hold 50 turns: fewer than three blocks of 32
     short = _record(rng, 25.0, duration_s=2.0)
-    assert speed_range(record_spectrum(short, FS), nominal_hz=25.0) is None
+    assert block_speeds(record_spectrum(short, FS), nominal_hz=25.0) == []
     # no shaft comb at all
     noise = rng.standard_normal(int(FS * 10))
-    assert speed_range(record_spectrum(noise, FS), nominal_hz=25.0) is None
+    assert speed_range(block_speeds(record_spectrum(noise, FS), nominal_hz=25.0)) is None
 
 
 def test_a_lone_block_estimate_is_not_a_speed_change() -> None:
