@@ -150,10 +150,12 @@ def diagnose(
 
     Notes
     -----
-    A record whose shaft speed changes by more than ``2 * MAX_TOLERANCE`` is
-    resampled at equal shaft-angle steps (``model.signal.order_tracking``) and
-    diagnosed at its mean speed, flagged ``order_tracked``; when its angle cannot
-    be tracked, the verdict is ``no_call``, flagged ``speed_varying``.
+    A record whose shaft speed, refined in blocks, changes by more than a steady
+    record's slip window (``2 * DEFAULT_SLIP_TOLERANCE``) is resampled at equal
+    shaft-angle steps (``model.signal.order_tracking``) when its once-per-turn line
+    gives an angle that the blocks confirm, and diagnosed at its mean speed, flagged
+    ``order_tracked``. Otherwise a change beyond the widest window
+    (``2 * MAX_TOLERANCE``) makes the verdict ``no_call``, flagged ``speed_varying``.
     """
     return _diagnose(
         samples,
