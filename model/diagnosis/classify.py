@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from enum import Enum
 
@@ -43,7 +44,7 @@ from model.diagnosis.result import ALGORITHM_VERSION, Diagnosis, EvidenceLine
 from model.diagnosis.signatures import SignatureStore, build_signature_library
 from model.diagnosis.sizing import SizeEstimate, estimate_size
 from model.errors import ParameterError
-from model.signal._filterbank import record_spectrum, whitened_spectrum
+from model.signal._filterbank import RecordSpectrum, record_spectrum, whitened_spectrum
 from model.signal.bandselect import (
     BandScan,
     FamilySpec,
@@ -71,7 +72,14 @@ from model.signal.quality import (
     band_energy_share,
 )
 from model.signal.source import BlockSource, RecordSource, prepended
-from model.signal.speed import SpeedEstimate, block_speeds, refine_from_spectrum, speed_range
+from model.signal.speed import (
+    SpeedEstimate,
+    block_speeds,
+    block_speeds_of,
+    low_rate,
+    refine_from_spectrum,
+    speed_range,
+)
 
 _THRESHOLD = -math.log10(FALSE_ALARM_PROBABILITY)
 # A family counts only if at most this share of decoy combs (``decoy_rank``)
@@ -217,10 +225,17 @@ def _diagnose(
     speed = refine_from_spectrum(raw, nominal_hz=nominal_hz, search_fraction=SPEED_SEARCH_FRACTION)
     if not speed.refined:
         notes.append("no shaft-rate line found: nominal speed used")
-    # The speed in blocks of the first block, before its spectrum is whitened in place.
-    # A speed that changes by more than the widest slip window, either way, moves the
-    # fault lines out of any window the combs search.
-    blocks = block_speeds(raw, nominal_hz=nominal_hz, search_fraction=SPEED_SEARCH_FRACTION)
+    # The speed in blocks, before the spectra are whitened in place: of a one-block
+    # record here; of a longer one over all its blocks as the scan reads them (the
+    # low-rate record of each joined). A speed that changes by more than the widest
+    # slip window, either way, moves the fault lines out of any window the combs search.
+    lows: list[tuple[np.ndarray, float]] = []
+    if n_blocks == 1:
+        blocks = block_speeds(raw, nominal_hz=nominal_hz, search_fraction=SPEED_SEARCH_FRACTION)
+    else:
+        blocks = []
+        lows.append(low_rate(raw, nominal_hz=nominal_hz))
+        raws = _tapped(raws, lows, nominal_hz)
     drift = speed_range(blocks)
     varying = drift is not None and _spans(drift, MAX_TOLERANCE)
     # Beyond the window a steady record's combs search, the shaft angle is tracked;
@@ -274,6 +289,16 @@ def _diagnose(
     )
     quality = monitor.result()
     x.observers.remove(monitor)
+    if n_blocks > 1:
+        blocks = block_speeds_of(
+            np.concatenate([low for low, _ in lows]),
+            lows[0][1],
+            duration_s=sum(low.size for low, _ in lows) / lows[0][1],
+            nominal_hz=nominal_hz,
+            search_fraction=SPEED_SEARCH_FRACTION,
+        )
+        drift = speed_range(blocks)
+        varying = drift is not None and _spans(drift, MAX_TOLERANCE)
     if energy_share < LOW_BAND_ENERGY_SHARE and quality.ok:
         quality = quality.with_flag("low_band_energy", band_energy_share=energy_share)
     if not speed.refined:
@@ -338,6 +363,15 @@ def _diagnose(
         quality,
         size,
     )
+
+
+def _tapped(
+    blocks: Iterator[RecordSpectrum], lows: list[tuple[np.ndarray, float]], nominal_hz: float
+) -> Iterator[RecordSpectrum]:
+    """``blocks``, each one's ``low_rate`` record appended to ``lows`` as it passes."""
+    for block in blocks:
+        lows.append(low_rate(block, nominal_hz=nominal_hz))
+        yield block
 
 
 def _spans(speeds_hz: tuple[float, float], tolerance: float) -> bool:

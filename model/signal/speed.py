@@ -200,35 +200,66 @@ def refine_from_spectrum(
     return SpeedEstimate(float(grid[best]), float(unc), f_nom, True, int(found[best].sum()))
 
 
+def low_rate(raw: RecordSpectrum, *, nominal_hz: float) -> tuple[np.ndarray, float]:
+    """The record of ``raw`` low-passed and resampled to ``_BLOCK_SAMPLES_PER_TURN``
+    samples per nominal turn (FFT truncation), and its sampling rate, Hz.
+
+    The shaft comb and its floor window lie far below the cut. Blocks of one record
+    (equal lengths) get the same rate: their low-rate records can be joined.
+    """
+    m = min(
+        sfft.next_fast_len(
+            int(np.ceil(raw.n_fft * _BLOCK_SAMPLES_PER_TURN * nominal_hz / raw.fs_hz))
+        ),
+        raw.n_fft,
+    )
+    n_bins = min(m // 2 + 1, raw.bins.size)
+    low = sfft.irfft(raw.bins[:n_bins], n=m) * (m / raw.n_fft)
+    return low[: round(raw.n_samples * m / raw.n_fft)], raw.fs_hz * m / raw.n_fft
+
+
 def block_speeds(
     raw: RecordSpectrum, *, nominal_hz: float, search_fraction: float = 0.1
 ) -> list[float | None]:
     """Shaft speed, Hz, of each of consecutive equal blocks of the record (None: not refined).
 
-    The record (its FFT ``raw``) is low-passed and resampled to
-    ``_BLOCK_SAMPLES_PER_TURN`` samples per nominal turn, cut into at most
-    ``_MAX_SPEED_BLOCKS`` blocks of at least ``_MIN_BLOCK_REVOLUTIONS`` turns, and
-    each block's speed is refined as ``refine_from_spectrum`` does for the whole
-    record. Empty when the record holds fewer than ``_MIN_SPEED_BLOCKS`` such blocks.
+    ``block_speeds_of`` the record's ``low_rate`` version.
     """
-    f_nom = nominal_hz
-    revs = raw.n_samples / raw.fs_hz * f_nom
+    low, fs_low = low_rate(raw, nominal_hz=nominal_hz)
+    return block_speeds_of(
+        low,
+        fs_low,
+        duration_s=raw.n_samples / raw.fs_hz,
+        nominal_hz=nominal_hz,
+        search_fraction=search_fraction,
+    )
+
+
+def block_speeds_of(
+    low: np.ndarray,
+    fs_low: float,
+    *,
+    duration_s: float,
+    nominal_hz: float,
+    search_fraction: float = 0.1,
+) -> list[float | None]:
+    """Shaft speeds of consecutive equal blocks of a ``low_rate`` record of ``duration_s``.
+
+    At most ``_MAX_SPEED_BLOCKS`` blocks of at least ``_MIN_BLOCK_REVOLUTIONS`` turns,
+    each block's speed refined as ``refine_from_spectrum`` does for a whole record
+    (None where it is not). Empty when the record holds fewer than
+    ``_MIN_SPEED_BLOCKS`` such blocks.
+    """
+    revs = duration_s * nominal_hz
     n_blocks = int(min(_MAX_SPEED_BLOCKS, revs // _MIN_BLOCK_REVOLUTIONS))
     if n_blocks < _MIN_SPEED_BLOCKS:
         return []
-    m = min(
-        sfft.next_fast_len(int(np.ceil(raw.n_fft * _BLOCK_SAMPLES_PER_TURN * f_nom / raw.fs_hz))),
-        raw.n_fft,
-    )
-    fs_low = raw.fs_hz * m / raw.n_fft
-    n_bins = min(m // 2 + 1, raw.bins.size)
-    low = sfft.irfft(raw.bins[:n_bins], n=m) * (m / raw.n_fft)
-    length = round(raw.n_samples * m / raw.n_fft) // n_blocks
+    length = low.size // n_blocks
     speeds: list[float | None] = []
     for b in range(n_blocks):
         est = refine_from_spectrum(
             record_spectrum(low[b * length : (b + 1) * length], fs_low),
-            nominal_hz=f_nom,
+            nominal_hz=nominal_hz,
             search_fraction=search_fraction,
         )
         speeds.append(est.shaft_speed_hz if est.refined else None)

@@ -125,18 +125,22 @@ def test_nominal_speed_half_off_without_a_shaft_line_gives_no_confident_call(rng
     assert d.verdict == "no_call" or d.confidence < 0.9
 
 
-def _outer_race_on_a_ramp(rng, fr_start: float, fr_end: float) -> np.ndarray:
+def _outer_race_on_a_ramp(
+    rng, fr_start: float, fr_end: float, *, duration_s: float = 10.0, fs_hz: float = FS
+) -> np.ndarray:
     """An outer-race defect struck at BPFO's order of shaft angle, on a shaft whose
-    speed moves linearly from ``fr_start`` to ``fr_end`` over 10 s; shaft harmonics."""
-    n = int(FS * 10.0)
-    t = np.arange(n) / FS
-    angle = 2 * np.pi * np.cumsum(fr_start + (fr_end - fr_start) * t / 10.0) / FS
+    speed moves linearly from ``fr_start`` to ``fr_end``; shaft harmonics."""
+    n = int(fs_hz * duration_s)
+    t = np.arange(n) / fs_hz
+    angle = 2 * np.pi * np.cumsum(fr_start + (fr_end - fr_start) * t / duration_s) / fs_hz
     order = fault_orders_of(B6205)["outer"]
     strikes = 2 * np.pi * np.arange(1, int(angle[-1] * order / (2 * np.pi))) / order
     at = np.interp(strikes, angle, t) + rng.normal(0.0, 0.005 / (order * fr_start), strikes.size)
     impacts = np.zeros(n)
-    np.add.at(impacts, np.clip(np.rint(at * FS).astype(int), 0, n - 1), 1.0)
-    y = np.convolve(impacts, _ring(FS, 3000.0))[:n]
+    np.add.at(impacts, np.clip(np.rint(at * fs_hz).astype(int), 0, n - 1), 1.0)
+    ring = _ring(fs_hz, 3000.0)
+    n_fft = n + ring.size
+    y = np.fft.irfft(np.fft.rfft(impacts, n_fft) * np.fft.rfft(ring, n_fft), n_fft)[:n]
     x = rng.standard_normal(n) + y * np.sqrt(10 ** (-5 / 10) / np.mean(y**2))
     for m in range(1, 6):
         x += 0.3 / m * np.sin(m * angle + m)
@@ -185,6 +189,24 @@ def test_a_changing_speed_that_is_not_tracked_gives_no_verdict(rng) -> None:
     assert d.verdict == "no_call"
     assert "speed_varying" in d.quality.flags
     assert not d.quality.ok
+
+
+def test_a_record_read_in_blocks_is_followed_over_all_of_them(rng) -> None:
+    # 48 s at 12 kHz is read in two blocks of 24 s. The first alone holds half of a
+    # +/- 10 % ramp (under the flag's 10 %); the speed is followed over both blocks, and
+    # the ramp is flagged (a record that long is not tracked). Steady, it is found.
+    verdicts = {}
+    for speeds in ((25.0, 25.0), (22.5, 27.5)):
+        d = diagnose(
+            _outer_race_on_a_ramp(rng, *speeds, duration_s=48.0),
+            fs_hz=FS,
+            geometry=get_bearing(B6205),
+            shaft_speed_hz=25.0,
+            model_matching=False,
+        )
+        assert any("analysed in 2 blocks" in note for note in d.notes)
+        verdicts[speeds] = (d.verdict, "speed_varying" in d.quality.flags)
+    assert verdicts == {(25.0, 25.0): ("outer", False), (22.5, 27.5): ("no_call", True)}
 
 
 def test_one_record_indistinguishable_from_shaft_order_says_so(rng) -> None:
