@@ -239,8 +239,10 @@ def _diagnose(
     drift = speed_range(blocks)
     varying = drift is not None and _spans(drift, MAX_TOLERANCE)
     # Beyond the window a steady record's combs search, the shaft angle is tracked;
-    # taken only if it confirms the change.
-    moving = drift is not None and _spans(drift, DEFAULT_SLIP_TOLERANCE)
+    # taken only if it confirms the change. The blocks' own estimates spread by a few
+    # per cent on a steady shaft, the tracked angle's far less: the tracking is tried
+    # from half that window on, the tracked speeds must span all of it.
+    moving = drift is not None and _spans(drift, DEFAULT_SLIP_TOLERANCE / 2)
     if moving and order_tracking and n_blocks == 1:
         for rest in raws:  # none: one block; the source's remainder is checked
             del rest
