@@ -237,13 +237,12 @@ def _diagnose(
         lows.append(low_rate(raw, nominal_hz=nominal_hz))
         raws = _tapped(raws, lows, nominal_hz)
     drift = speed_range(blocks)
-    varying = drift is not None and _spans(drift, MAX_TOLERANCE)
-    # Beyond the window a steady record's combs search, the shaft angle is tracked;
-    # taken only if it confirms the change. The blocks' own estimates spread by a few
-    # per cent on a steady shaft, the tracked angle's far less: the tracking is tried
-    # from half that window on, the tracked speeds must span all of it.
-    moving = drift is not None and _spans(drift, DEFAULT_SLIP_TOLERANCE / 2)
-    if moving and order_tracking and n_blocks == 1:
+    # Beyond the window a steady record's combs search, the shaft angle is tracked (a
+    # one-block record only: the others have no blocks yet); taken only if it confirms
+    # the change. The blocks' own estimates spread by a few per cent on a steady shaft,
+    # the tracked angle's far less: the tracking is tried from half that window on, the
+    # tracked speeds must span all of it.
+    if order_tracking and drift is not None and _spans(drift, DEFAULT_SLIP_TOLERANCE / 2):
         for rest in raws:  # none: one block; the source's remainder is checked
             del rest
         if monitor.result().ok:
@@ -291,22 +290,23 @@ def _diagnose(
     )
     quality = monitor.result()
     x.observers.remove(monitor)
-    if n_blocks > 1:
-        blocks = block_speeds_of(
-            np.concatenate([low for low, _ in lows]),
-            lows[0][1],
-            duration_s=sum(low.size for low, _ in lows) / lows[0][1],
-            nominal_hz=nominal_hz,
-            search_fraction=SPEED_SEARCH_FRACTION,
+    if lows:  # read in blocks: the speed over all of them, now that the scan read them
+        joined = np.concatenate([low for low, _ in lows])
+        fs_low = lows[0][1]
+        drift = speed_range(
+            block_speeds_of(
+                joined,
+                fs_low,
+                duration_s=joined.size / fs_low,
+                nominal_hz=nominal_hz,
+                search_fraction=SPEED_SEARCH_FRACTION,
+            )
         )
-        drift = speed_range(blocks)
-        varying = drift is not None and _spans(drift, MAX_TOLERANCE)
     if energy_share < LOW_BAND_ENERGY_SHARE and quality.ok:
         quality = quality.with_flag("low_band_energy", band_energy_share=energy_share)
     if not speed.refined:
         quality = quality.with_flag("speed_unconfirmed")
-    if varying:
-        assert drift is not None
+    if drift is not None and _spans(drift, MAX_TOLERANCE):
         quality = quality.with_flag("speed_varying", min_speed_hz=drift[0], max_speed_hz=drift[1])
     view = _weigh(scan, specs, fr, tol)
     evidence, sig, weak, decoy_p = scan.evidence, view.sig, view.weak, view.decoy_p

@@ -53,7 +53,7 @@ _FLOOR_BINS = 61
 # Candidates within this many decades of the best p-value are ambiguous; the
 # one nearest nominal is taken (a likelihood ratio of 10, as MARGIN_DECADES).
 _AMBIGUITY_DECADES = 1.0
-# Blocks of ``speed_range``: at least this many shaft turns each (the 4th harmonic's
+# Blocks of ``block_speeds``: at least this many shaft turns each (the 4th harmonic's
 # bin is then 1/128 of the speed, below 1 %), at most ``_MAX_SPEED_BLOCKS`` of them,
 # at least ``_MIN_SPEED_BLOCKS`` refined for a range.
 _MIN_BLOCK_REVOLUTIONS = 32.0

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from bcm_synthetic import fault_orders_of, impulse_train_record
+from bcm_synthetic import fault_orders_of, impulse_train_record, ramp_angle
 
 from model.bearing import BearingGeometry, fault_frequencies, get_bearing
 from model.diagnosis import diagnose
@@ -130,9 +130,10 @@ def _outer_race_on_a_ramp(
 ) -> np.ndarray:
     """An outer-race defect struck at BPFO's order of shaft angle, on a shaft whose
     speed moves linearly from ``fr_start`` to ``fr_end``; shaft harmonics."""
-    n = int(fs_hz * duration_s)
-    t = np.arange(n) / fs_hz
-    angle = 2 * np.pi * np.cumsum(fr_start + (fr_end - fr_start) * t / duration_s) / fs_hz
+    t, angle = ramp_angle(
+        fs_hz=fs_hz, duration_s=duration_s, fr_start_hz=fr_start, fr_end_hz=fr_end
+    )
+    n = t.size
     order = fault_orders_of(B6205)["outer"]
     strikes = 2 * np.pi * np.arange(1, int(angle[-1] * order / (2 * np.pi))) / order
     at = np.interp(strikes, angle, t) + rng.normal(0.0, 0.005 / (order * fr_start), strikes.size)

@@ -100,3 +100,13 @@ def entry_exit_record(
     y = x[:n]
     p_sig = np.mean(y**2)
     return y + rng.standard_normal(n) * np.sqrt(p_sig / 10 ** (snr_db / 10))
+
+
+def ramp_angle(
+    *, fs_hz: float, duration_s: float, fr_start_hz: float, fr_end_hz: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sample times (s) and shaft angle (rad) of a shaft whose speed moves linearly
+    from ``fr_start_hz`` to ``fr_end_hz`` over ``duration_s``."""
+    t = np.arange(int(fs_hz * duration_s)) / fs_hz
+    speed = fr_start_hz + (fr_end_hz - fr_start_hz) * t / duration_s
+    return t, 2 * np.pi * np.cumsum(speed) / fs_hz

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from bcm_synthetic import ramp_angle
 
 from model.signal._filterbank import record_spectrum
 from model.signal.order_tracking import angle_resampled, shaft_angle_rad
@@ -17,9 +18,7 @@ def _ramp(
     rng: np.random.Generator, fr_start: float, fr_end: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """Noise and four shaft harmonics on a shaft whose speed moves linearly; and its angle."""
-    t = np.arange(int(FS * DURATION_S)) / FS
-    speed = fr_start + (fr_end - fr_start) * t / DURATION_S
-    angle = 2 * np.pi * np.cumsum(speed) / FS
+    t, angle = ramp_angle(fs_hz=FS, duration_s=DURATION_S, fr_start_hz=fr_start, fr_end_hz=fr_end)
     x = 0.5 * rng.standard_normal(t.size)
     for h, a in ((1, 1.0), (2, 0.5), (3, 0.3), (4, 0.2)):
         x += a * np.sin(h * angle + h)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from bcm_synthetic import ramp_angle
 
 from model.errors import ParameterError
 from model.signal._filterbank import record_spectrum
@@ -56,9 +57,7 @@ def _ramp_record(
     rng: np.random.Generator, fr_start: float, fr_end: float, duration_s: float = 10.0
 ) -> np.ndarray:
     """Noise and the first three shaft harmonics of a shaft whose speed moves linearly."""
-    t = np.arange(int(FS * duration_s)) / FS
-    speed = fr_start + (fr_end - fr_start) * t / duration_s
-    angle = 2 * np.pi * np.cumsum(speed) / FS
+    t, angle = ramp_angle(fs_hz=FS, duration_s=duration_s, fr_start_hz=fr_start, fr_end_hz=fr_end)
     x = rng.standard_normal(t.size)
     for h, a in ((1, 0.3), (2, 0.15), (3, 0.08)):
         x += a * np.sin(h * angle + h)
